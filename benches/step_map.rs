@@ -2,7 +2,9 @@
 //! (a) the simplest walker of Garcia et al. (1998) at `gamma = 0.009`, rtol = atol = 1e-12,
 //!     from its stable period-one gait (comparable with the SciPy outside reference
 //!     `shared/peers/simplest_walker_scipy.py`, which uses the same tolerances);
-//! (b) the compass gait preset at rtol = atol = 1e-9, from its fixed point;
+//! (b) the compass gait preset at rtol = atol = 1e-9, from its fixed point: through the general
+//!     engine (`WalkerMap`: KKT solves in 4 coordinates) and through its reduced-coordinate fast
+//!     path (`CompassGait`: the same step map in 2 DoF, closed form);
 //! (c) the seven-link preset `gait3`, one step from its preset start at its own tolerances
 //!     (rtol = atol = 1e-10).
 //!
@@ -16,7 +18,8 @@ use std::hint::black_box;
 
 use biped::phases::WalkerConfig;
 use biped::search::{
-    find_fixed_point, NewtonOptions, SimplestWalker, StepMap, WalkerMap, WalkerMapOptions,
+    find_fixed_point, CompassGait, NewtonOptions, SimplestWalker, StepMap, WalkerMap,
+    WalkerMapOptions,
 };
 use criterion::{criterion_group, criterion_main, Criterion};
 
@@ -57,6 +60,26 @@ fn bench_compass(c: &mut Criterion) {
     });
 }
 
+fn bench_compass_reduced(c: &mut Criterion) {
+    let config = WalkerConfig::preset("compass-gait").expect("preset");
+    let map = CompassGait::from_config(&config)
+        .and_then(|m| m.with_tolerances(1e-9, 1e-9))
+        .expect("the compass gait");
+    let newton = NewtonOptions {
+        tol: 1e-8,
+        ..NewtonOptions::default()
+    };
+    let fp = find_fixed_point(&map, map.start(), &newton).expect("the compass gait");
+    let step = map.step(&fp.z).expect("a step");
+    eprintln!(
+        "compass gait (reduced) z* = {:?}: {} rhs evals per step",
+        fp.z, step.rhs_evals
+    );
+    c.bench_function("step_map_compass_gait_reduced_tol1e-9", |b| {
+        b.iter(|| map.apply(black_box(&fp.z)).expect("a step"))
+    });
+}
+
 fn bench_gait3(c: &mut Criterion) {
     let config = WalkerConfig::preset("gait3").expect("preset");
     let opts = WalkerMapOptions {
@@ -79,5 +102,11 @@ fn bench_gait3(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench_simplest, bench_compass, bench_gait3);
+criterion_group!(
+    benches,
+    bench_simplest,
+    bench_compass,
+    bench_compass_reduced,
+    bench_gait3
+);
 criterion_main!(benches);

@@ -11,8 +11,8 @@ use gait_search::continuation::{continue_branch, Branch, ContinuationSpec};
 use gait_search::grid::{linspace, Shard};
 use gait_search::params::Tie;
 use gait_search::{
-    find_fixed_point, FixedPoint, NewtonOptions, SectionMap, SimplestWalker, StepMap, WalkerMap,
-    WalkerMapOptions,
+    find_fixed_point, CompassGait, FixedPoint, NewtonOptions, SectionMap, SimplestWalker, StepMap,
+    WalkerMap, WalkerMapOptions,
 };
 use serde_json::{json, Value};
 
@@ -26,7 +26,9 @@ fn user(e: impl std::fmt::Display) -> UserError {
 /// Which walker: a simulation preset or file, or the simplest walking model.
 #[derive(Args, Debug, Clone)]
 pub struct WalkerArgs {
-    /// `simplest-walker` (Garcia et al. 1998) instead of a simulation preset.
+    /// `simplest-walker` (Garcia et al. 1998) instead of a simulation preset, or
+    /// `compass-gait`: the compass gait's reduced-coordinate fast path (the `compass-gait`
+    /// preset, or `--config F` with its topology; the same map as the preset, about 8x faster).
     #[arg(long)]
     model: Option<String>,
     /// Slope of the simplest walker, rad.
@@ -63,6 +65,8 @@ pub struct WalkerArgs {
 pub enum Subject {
     /// The simplest walking model.
     Simplest(SimplestWalker),
+    /// The compass gait's reduced-coordinate fast path, with its source's label.
+    Compass(Box<CompassGait>, String),
     /// A contact-phases walker at its foot-strike section.
     Walker(Box<WalkerMap>, Box<WalkerConfig>, String),
     /// A contact-phases walker at its knee-lock or heel-strike section.
@@ -73,6 +77,7 @@ impl Subject {
     fn map(&self) -> &dyn StepMap {
         match self {
             Subject::Simplest(s) => s,
+            Subject::Compass(m, _) => m.as_ref(),
             Subject::Walker(m, _, _) => m.as_ref(),
             Subject::Section(m, _, _) => m.as_ref(),
         }
@@ -80,6 +85,7 @@ impl Subject {
     fn label(&self) -> String {
         match self {
             Subject::Simplest(_) => "simplest-walker".into(),
+            Subject::Compass(_, l) => format!("{l} (reduced compass path)"),
             Subject::Walker(_, _, l) | Subject::Section(_, _, l) => l.clone(),
         }
     }
@@ -89,6 +95,7 @@ impl Subject {
         }
         match self {
             Subject::Simplest(_) => SimplestWalker::asymptotic_gait(args.slope).to_vec(),
+            Subject::Compass(m, _) => m.start().to_vec(),
             Subject::Walker(m, _, _) => m.start().to_vec(),
             Subject::Section(m, _, _) => m.start().to_vec(),
         }
@@ -149,6 +156,17 @@ fn set_threads(n: Option<usize>) -> Result<(), UserError> {
     Ok(())
 }
 
+/// The configuration of a command that varies configuration fields (continue, sweep, atlas):
+/// `--model` has no fields to vary, so it is refused rather than ignored.
+fn field_config(args: &WalkerArgs) -> Result<(WalkerConfig, String), UserError> {
+    if let Some(m) = &args.model {
+        return Err(UserError(format!(
+            "--model {m}: this command varies configuration fields; use --preset or --config"
+        )));
+    }
+    base_config(args)
+}
+
 fn base_config(args: &WalkerArgs) -> Result<(WalkerConfig, String), UserError> {
     let src = match &args.config {
         Some(p) => Source::Config(p.clone()),
@@ -164,8 +182,19 @@ pub fn subject(args: &WalkerArgs) -> Result<Subject, UserError> {
         Some("simplest-walker") => Ok(Subject::Simplest(
             SimplestWalker::new(args.slope).map_err(|e| UserError(format!("--slope: {e}")))?,
         )),
+        Some("compass-gait") => {
+            let mut a = args.clone();
+            if a.config.is_none() && a.preset == "prototype" {
+                a.preset = "compass-gait".into();
+            }
+            let (cfg, label) = base_config(&a)?;
+            let map = CompassGait::from_config(&cfg)
+                .and_then(|m| m.with_tolerances(args.rtol, args.rtol))
+                .map_err(|e| UserError(format!("--model compass-gait with {label}: {e}")))?;
+            Ok(Subject::Compass(Box::new(map), label))
+        }
         Some(other) => Err(UserError(format!(
-            "--model `{other}`: the only model is simplest-walker (else use --preset/--config)"
+            "--model `{other}`: expected simplest-walker or compass-gait (else use --preset/--config)"
         ))),
         None => {
             let (cfg, label) = base_config(args)?;
@@ -206,6 +235,7 @@ pub fn fixed_point_json(subject: &Subject, fp: &FixedPoint) -> Value {
         .collect();
     let (step_length, gait, sequence) = match subject {
         Subject::Simplest(_) => (2.0 * fp.z[0].sin(), Value::Null, json!("heel-strike")),
+        Subject::Compass(..) => (fp.step.step_length, Value::Null, json!("foot-strike")),
         Subject::Walker(..) | Subject::Section(..) => (
             fp.step.step_length,
             json!(rec.map(|r| r.gait.name.clone())),
@@ -225,7 +255,11 @@ pub fn fixed_point_json(subject: &Subject, fp: &FixedPoint) -> Value {
         "step_length": step_length,
         "step_time": fp.step.step_time,
         "velocity": step_length / fp.step.step_time,
-        "specific_resistance": rec.and_then(|r| r.specific_resistance),
+        // The reduced compass path is passive: no actuator work.
+        "specific_resistance": match subject {
+            Subject::Compass(..) => Some(0.0),
+            _ => rec.and_then(|r| r.specific_resistance),
+        },
         "residual": fp.residual,
         "newton": {"iterations": fp.iterations, "residuals": fp.residuals, "evaluations": fp.evaluations},
     })
@@ -393,6 +427,15 @@ pub fn basin(args: &BasinArgs) -> Result<String, UserError> {
                 },
             )
             .map_err(user)?,
+        ),
+        Subject::Compass(m, l) => Subject::Compass(
+            Box::new(
+                (**m)
+                    .clone()
+                    .with_tolerances(args.basin_rtol, args.basin_rtol)
+                    .map_err(user)?,
+            ),
+            l.clone(),
         ),
         Subject::Section(m, cfg, l) => Subject::Section(
             Box::new(SectionMap::new((**cfg).clone(), m.event(), args.basin_rtol).map_err(user)?),
@@ -607,7 +650,7 @@ fn axis_arg(text: &str) -> Result<Axis, UserError> {
 
 fn run_atlas(args: &AtlasArgs, axes: Vec<Axis>, name: &str) -> Result<String, UserError> {
     set_threads(args.walker.threads)?;
-    let (cfg, label) = base_config(&args.walker)?;
+    let (cfg, label) = field_config(&args.walker)?;
     let mut base = cfg;
     if let Some(g) = &args.walker.guess {
         base.start.z = g.clone();
@@ -826,7 +869,7 @@ pub struct ContinueArgs {
 
 /// `biped continue`.
 pub fn continuation(args: &ContinueArgs) -> Result<String, UserError> {
-    let (cfg, label) = base_config(&args.walker)?;
+    let (cfg, label) = field_config(&args.walker)?;
     let z0 = args
         .walker
         .guess

@@ -69,6 +69,26 @@ fn fixed_point_json_of_the_compass_gait() {
     assert!(v["max_multiplier"].as_f64().unwrap() < 1.0);
     assert_eq!(v["multipliers"].as_array().unwrap().len(), 4);
     assert!((v["step_time"].as_f64().unwrap() - 0.7345).abs() < 1e-3);
+
+    // The reduced-coordinate fast path finds the same gait; a seven-link preset is refused
+    // with exit code 2 and the field that rules it out.
+    let (code, out2, err) = biped(&["fixed-point", "--model", "compass-gait", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let w: serde_json::Value = serde_json::from_str(out2.trim()).unwrap();
+    assert_eq!(w["stable"], true);
+    for k in ["theta1", "theta2", "dtheta1", "dtheta2"] {
+        let (a, b) = (v["fixed_point"][k].as_f64(), w["fixed_point"][k].as_f64());
+        assert!((a.unwrap() - b.unwrap()).abs() < 1e-9, "{k}: {a:?} {b:?}");
+    }
+    let (code, _, err) = biped(&[
+        "fixed-point",
+        "--model",
+        "compass-gait",
+        "--preset",
+        "gait3",
+    ]);
+    assert_eq!(code, 2);
+    assert!(err.contains("walker.topology.knees"), "{err}");
 }
 
 #[test]

@@ -13,6 +13,8 @@
 //!   A walker that falls is a [`MapFailure`] value, not a program error;
 //! - [`WalkerMap`] ([`walker_map`]): the foot-strike step map of a `contact-phases`
 //!   [`Simulator`](contact_phases::Simulator), e.g. the compass gait or the seven-link gaits;
+//! - [`CompassGait`] ([`compass`]): the compass gait's fast path in reduced coordinates,
+//!   the same step map as its [`WalkerMap`] at a tenth of the cost;
 //! - [`SimplestWalker`] ([`simplest`]): Garcia, Chatterjee, Ruina & Coleman's (1998) simplest
 //!   walking model as its own hybrid system, the reference the rest is validated against;
 //! - [`find_fixed_point`], [`NewtonOptions`], [`FixedPoint`], [`NewtonError`] ([`newton`]):
@@ -47,6 +49,7 @@
 pub mod actuation;
 pub mod atlas;
 pub mod basin;
+pub mod compass;
 pub mod continuation;
 pub mod floquet;
 pub mod grid;
@@ -58,6 +61,7 @@ pub mod simplest;
 pub mod summary;
 pub mod walker_map;
 
+pub use compass::{CompassError, CompassGait, CompassOptions, CompassParams, CompassStep};
 pub use floquet::{floquet, Floquet, FloquetError, Multiplier};
 pub use map::{check_section, MapFailure, MapStep, StepMap};
 pub use newton::{

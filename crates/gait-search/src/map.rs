@@ -150,6 +150,15 @@ pub fn residual(z: &[f64], step: &MapStep) -> f64 {
     r
 }
 
+/// An integrator error during a step as a [`MapFailure`] (kind `numerical`, at time `t`).
+pub(crate) fn numerical(t: f64, e: integrators::Error) -> MapFailure {
+    MapFailure::StepFailed {
+        kind: contact_phases::FailureKind::Numerical,
+        t,
+        detail: e.to_string(),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -64,7 +64,7 @@ use integrators::{
     Direction, Dop853, Dop853Options, Dopri5, Dopri5Options, Guard, Stepper, StopReason, System,
 };
 
-use crate::map::{check_section, MapFailure, MapStep, StepMap};
+use crate::map::{check_section, numerical, MapFailure, MapStep, StepMap};
 
 /// Coefficients of the asymptotic period-one gait of Garcia et al. (1998) (their analytic
 /// small-`gamma` perturbation solution of the long-period gait; the 6-digit coefficients as
@@ -360,15 +360,6 @@ impl SimplestWalker {
                 }
             }
         }
-    }
-}
-
-/// An integrator error as a step failure.
-fn numerical(t: f64, e: integrators::Error) -> MapFailure {
-    MapFailure::StepFailed {
-        kind: FailureKind::Numerical,
-        t,
-        detail: e.to_string(),
     }
 }
 

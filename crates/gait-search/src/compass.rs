@@ -1,0 +1,632 @@
+//! The compass gait (`MODEL.md` section 9; Goswami, Thuilot & Espiau 1998) in reduced
+//! coordinates: the fast path of a walker configuration whose topology is the compass gait
+//! (no knees, point feet, no upper body) and which has no hip torque.
+//!
+//! The general engine ([`crate::WalkerMap`]) integrates the compass gait as the seven-link
+//! machinery does: the 4 coordinates `(x_h, y_h, theta1, theta2)` with the stance foot held by
+//! two Lagrange multipliers (eq. 11 of the paper), one KKT solve per right-hand side. With one
+//! point foot pinned the hip follows from `theta1`, and the motion is a 2-DoF ODE in
+//! `(theta1, theta2)` with a closed-form mass matrix. This module integrates that ODE with the
+//! same integrators and event location, and applies the same impact law, so it computes the
+//! same step map as the general engine (a test checks the fixed point, multipliers and step to
+//! the integrator's accuracy) at a tenth of the cost.
+//!
+//! # Model
+//! Ground frame with `x` down the slope and gravity `g (sin gamma, -cos gamma)` (as
+//! `biped-model`). Leg angles from the slope normal, the leg pointing from the hip to its foot
+//! along `u(theta) = (sin theta, -cos theta)`. Every body is a point mass (as in
+//! `biped-model`): the hip `m_H`, and on each leg the masses `m_k` at distances `r_k` from the
+//! hip (thigh, shank and foot point masses). With the stance foot at the origin the hip is at
+//! `-l u(theta1)`. Let, per leg,
+//!
+//! ```text
+//! m  = sum m_k,   S = sum m_k r_k,   J = sum m_k r_k^2          (about the hip)
+//! S1 = sum m_k (l - r_k),   J1 = sum m_k (l - r_k)^2             (stance leg about its foot)
+//! A  = m_H l + S1 + m l                                           (first moment of everything
+//!                                                                  carried by the stance leg)
+//! ```
+//!
+//! The Lagrangian `T - V` with
+//! `T = 1/2 [(m_H + m) l^2 + J1] w1^2 - l S cos(theta1 - theta2) w1 w2 + 1/2 J w2^2` and
+//! `V = g [A cos(theta1 - gamma) - S cos(theta2 - gamma)]` gives
+//!
+//! ```text
+//! [ (m_H+m) l^2 + J1        -l S cos(theta1-theta2) ] [w1']   [  l S sin(theta1-theta2) w2^2 + g A sin(theta1-gamma) ]
+//! [ -l S cos(theta1-theta2)  J                      ] [w2'] = [ -l S sin(theta1-theta2) w1^2 - g S sin(theta2-gamma) ]
+//! ```
+//!
+//! (for `m_H = 1`, massless legs and `l = g = 1` the first row is the simplest walker's
+//! `theta'' = sin(theta - gamma)`). The stance foot's normal reaction (ground frame) is the
+//! walker's total mass times the normal acceleration of its centre of mass plus the normal
+//! weight:
+//! `N = -A (w1' sin theta1 + w1^2 cos theta1) + S (w2' sin theta2 + w2^2 cos theta2)
+//!  + m_tot g cos gamma`.
+//!
+//! # Events (as the general engine, `MODEL.md` 6 with touchdown `emerge`)
+//! - arming: the swing ankle `ARM_MARGIN l = 1e-6 l` ahead of the stance ankle,
+//!   `sin theta2 - sin theta1 = 1e-6` rising;
+//! - once armed, foot-strike: the swing foot's height `l (cos theta1 - cos theta2)` through 0
+//!   from either side (the crossing at the arming instant itself does not count: the
+//!   integrator's restart rule);
+//! - failures: a leg angle leaving `[-fall_angle, fall_angle]` (fall), `N` falling through 0
+//!   (running: no contact left), the kinetic energy falling below `stop_energy` (stopped), no
+//!   strike within `max_step_time` (step-time).
+//!
+//! # Impact (eq. 15 with the new contact only)
+//! Fully inelastic at the new stance foot, with the trailing foot released: the impulse acts at
+//! the new contact only, so the angular momentum of the whole walker about the new contact and
+//! that of the trailing leg about the hip are conserved. These two linear conditions give the
+//! post-impact rates; the legs are then renamed (the section state is
+//! `(theta1, theta2, dtheta1, dtheta2)` of the new stance and swing legs, as
+//! [`crate::WalkerMap`] with a trailing foot in the air). The impulse rule of the general
+//! engine is checked, not assumed: the new contact's normal impulse must push and the trailing
+//! foot must leave the ground; otherwise the step is outside this reduced path and fails with
+//! [`FailureKind::Numerical`] saying so (use [`crate::WalkerMap`] there).
+
+use contact_phases::FailureKind;
+use contact_phases::{Arming, Method, TouchdownRule, WalkerConfig};
+use integrators::{
+    Direction, Dop853, Dop853Options, Dopri5, Dopri5Options, Guard, StopReason, System,
+};
+
+use crate::map::{check_section, numerical, MapFailure, MapStep, StepMap};
+
+/// The arming margin of the general engine (`contact_phases::sim`): the swing ankle must be
+/// `1e-6 l` ahead of the stance ankle.
+const ARM_MARGIN: f64 = 1e-6;
+
+/// Why a configuration has no reduced compass-gait path.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CompassError {
+    /// A field of the configuration is outside what the reduced path covers.
+    #[error("{field}: {reason}")]
+    Unsupported {
+        /// The configuration field, by its TOML path.
+        field: &'static str,
+        /// Why.
+        reason: String,
+    },
+}
+
+/// The lumped parameters of a compass-gait walker (module docs), SI units.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CompassParams {
+    /// Hip point mass `m_H`, kg.
+    pub hip_mass: f64,
+    /// Mass of one leg `m`, kg.
+    pub leg_mass: f64,
+    /// First moment of a leg about the hip `S`, kg m.
+    pub leg_first_moment: f64,
+    /// Second moment of a leg about the hip `J`, kg m^2.
+    pub leg_inertia: f64,
+    /// First moment of a leg about its foot `S1`, kg m.
+    pub foot_first_moment: f64,
+    /// Second moment of a leg about its foot `J1`, kg m^2.
+    pub foot_inertia: f64,
+    /// Leg length `l`, m.
+    pub leg_length: f64,
+    /// Gravity `g`, m/s^2.
+    pub gravity: f64,
+    /// Slope `gamma`, rad.
+    pub slope: f64,
+    /// The leg's point masses `(m_k, r_k)` (kg, m from the hip).
+    points: [(f64, f64); 3],
+}
+
+/// Numerical and failure options of [`CompassGait`] (the configuration's `sim` section).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CompassOptions {
+    /// The integrator.
+    pub method: Method,
+    /// Relative tolerance.
+    pub rtol: f64,
+    /// Absolute tolerance.
+    pub atol: f64,
+    /// Largest integrator step, s.
+    pub max_step: f64,
+    /// Longest step, s.
+    pub max_step_time: f64,
+    /// Fall angle, rad.
+    pub fall_angle: f64,
+    /// Kinetic energy below which the walker has stopped, J.
+    pub stop_energy: f64,
+}
+
+/// One compass-gait step with its details.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CompassStep {
+    /// The section state reached, `(theta1, theta2, dtheta1, dtheta2)` after the swap.
+    pub z: [f64; 4],
+    /// The state just before foot-strike, `(theta1, theta2, dtheta1, dtheta2)` before the swap.
+    pub before: [f64; 4],
+    /// Step time, s.
+    pub step_time: f64,
+    /// When the swing foot was armed, s.
+    pub arming_time: f64,
+    /// Stance-foot advance, leg lengths.
+    pub step_length: f64,
+    /// Kinetic energy lost in the impact, J (positive).
+    pub impact_loss: f64,
+    /// Normal impulse at the new contact, N s.
+    pub normal_impulse: f64,
+    /// Right-hand-side evaluations.
+    pub rhs_evals: usize,
+}
+
+/// The compass gait's foot-strike step map in reduced coordinates. Immutable and `Sync`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CompassGait {
+    p: CompassParams,
+    opts: CompassOptions,
+    start: [f64; 4],
+}
+
+/// Guard indices.
+const G_STRIKE: usize = 0;
+const G_RUNNING: usize = 5;
+const G_STOPPED: usize = 6;
+
+const GUARDS_UNARMED: [Guard; 7] = [
+    Guard::terminal(Direction::Rising),
+    Guard::terminal(Direction::Rising),
+    Guard::terminal(Direction::Falling),
+    Guard::terminal(Direction::Rising),
+    Guard::terminal(Direction::Falling),
+    Guard::terminal(Direction::Falling),
+    Guard::terminal(Direction::Falling),
+];
+const GUARDS_ARMED: [Guard; 7] = [
+    Guard::terminal(Direction::Either),
+    Guard::terminal(Direction::Rising),
+    Guard::terminal(Direction::Falling),
+    Guard::terminal(Direction::Rising),
+    Guard::terminal(Direction::Falling),
+    Guard::terminal(Direction::Falling),
+    Guard::terminal(Direction::Falling),
+];
+
+struct Dynamics {
+    p: CompassParams,
+    fall: f64,
+    stop_energy: f64,
+    armed: bool,
+}
+
+impl CompassParams {
+    /// `A = m_H l + S1 + m l` (module docs).
+    fn a(&self) -> f64 {
+        self.hip_mass * self.leg_length + self.foot_first_moment + self.leg_mass * self.leg_length
+    }
+
+    fn m11(&self) -> f64 {
+        (self.hip_mass + self.leg_mass) * self.leg_length * self.leg_length + self.foot_inertia
+    }
+
+    fn total_mass(&self) -> f64 {
+        self.hip_mass + 2.0 * self.leg_mass
+    }
+
+    /// The accelerations `(w1', w2')` at `y = (theta1, theta2, w1, w2)` (module docs).
+    #[inline]
+    fn accelerations(&self, y: &[f64]) -> [f64; 2] {
+        let (th1, th2, w1, w2) = (y[0], y[1], y[2], y[3]);
+        let (l, g, s) = (self.leg_length, self.gravity, self.leg_first_moment);
+        let (sd, cd) = (th1 - th2).sin_cos();
+        let m11 = self.m11();
+        let m12 = -l * s * cd;
+        let m22 = self.leg_inertia;
+        let f1 = l * s * sd * w2 * w2 + g * self.a() * (th1 - self.slope).sin();
+        let f2 = -l * s * sd * w1 * w1 - g * s * (th2 - self.slope).sin();
+        let det = m11 * m22 - m12 * m12;
+        [(m22 * f1 - m12 * f2) / det, (m11 * f2 - m12 * f1) / det]
+    }
+
+    /// The stance foot's normal reaction, N (module docs).
+    fn normal_force(&self, y: &[f64]) -> f64 {
+        let [a1, a2] = self.accelerations(y);
+        let (th1, th2, w1, w2) = (y[0], y[1], y[2], y[3]);
+        let (s1, c1) = th1.sin_cos();
+        let (s2, c2) = th2.sin_cos();
+        -self.a() * (a1 * s1 + w1 * w1 * c1)
+            + self.leg_first_moment * (a2 * s2 + w2 * w2 * c2)
+            + self.total_mass() * self.gravity * self.slope.cos()
+    }
+
+    /// Kinetic energy, J.
+    fn kinetic_energy(&self, y: &[f64]) -> f64 {
+        let (th1, th2, w1, w2) = (y[0], y[1], y[2], y[3]);
+        let m12 = -self.leg_length * self.leg_first_moment * (th1 - th2).cos();
+        0.5 * (self.m11() * w1 * w1 + 2.0 * m12 * w1 * w2 + self.leg_inertia * w2 * w2)
+    }
+
+    /// Angular momenta `(about the swing foot, of the stance leg about the hip)` of the walker
+    /// at angles `(th1, th2)` with hip velocity `vh` and leg rates `(w1, w2)`.
+    fn momenta(&self, th1: f64, th2: f64, vh: [f64; 2], w1: f64, w2: f64) -> [f64; 2] {
+        let cross = |a: [f64; 2], b: [f64; 2]| a[0] * b[1] - a[1] * b[0];
+        let l = self.leg_length;
+        let (u1, du1) = ([th1.sin(), -th1.cos()], [th1.cos(), th1.sin()]);
+        let (u2, du2) = ([th2.sin(), -th2.cos()], [th2.cos(), th2.sin()]);
+        // Positions relative to the hip; the swing foot is at l u2.
+        let foot = [l * u2[0], l * u2[1]];
+        let rel = |p: [f64; 2]| [p[0] - foot[0], p[1] - foot[1]];
+        let mut h_foot = self.hip_mass * cross(rel([0.0, 0.0]), vh);
+        let mut h_leg1 = 0.0;
+        for &(m, r) in &self.points {
+            let p1 = [r * u1[0], r * u1[1]];
+            let v1 = [vh[0] + r * w1 * du1[0], vh[1] + r * w1 * du1[1]];
+            let p2 = [r * u2[0], r * u2[1]];
+            let v2 = [vh[0] + r * w2 * du2[0], vh[1] + r * w2 * du2[1]];
+            h_foot += m * (cross(rel(p1), v1) + cross(rel(p2), v2));
+            h_leg1 += m * cross(p1, v1);
+        }
+        [h_foot, h_leg1]
+    }
+
+    /// The impact at foot-strike (module docs) on the pre-strike state `y`: the post-impact
+    /// rates `(w1+, w2+)` of the old stance and old swing leg, the new contact's normal impulse
+    /// and the trailing foot's normal velocity after the impact.
+    fn impact(&self, y: &[f64]) -> ([f64; 2], f64, f64) {
+        let (th1, th2, w1, w2) = (y[0], y[1], y[2], y[3]);
+        let l = self.leg_length;
+        let (du1, du2) = ([th1.cos(), th1.sin()], [th2.cos(), th2.sin()]);
+        // Before: the stance foot is pinned, v_h = -l w1 du1.
+        let vh = [-l * w1 * du1[0], -l * w1 * du1[1]];
+        let h = self.momenta(th1, th2, vh, w1, w2);
+        // After: the swing foot is pinned, v_h = -l w2+ du2; linear in (w1+, w2+).
+        let c1 = self.momenta(th1, th2, [0.0, 0.0], 1.0, 0.0);
+        let c2 = self.momenta(th1, th2, [-l * du2[0], -l * du2[1]], 0.0, 1.0);
+        let det = c1[0] * c2[1] - c2[0] * c1[1];
+        let a = (h[0] * c2[1] - c2[0] * h[1]) / det;
+        let b = (c1[0] * h[1] - h[0] * c1[1]) / det;
+        // The impulse at the new contact is the change of the walker's linear momentum.
+        let momentum_y = |vh: [f64; 2], w1: f64, w2: f64| {
+            let mut py = (self.hip_mass + 2.0 * self.leg_mass) * vh[1];
+            for &(m, r) in &self.points {
+                py += m * r * (w1 * du1[1] + w2 * du2[1]);
+            }
+            py
+        };
+        let vh_after = [-l * b * du2[0], -l * b * du2[1]];
+        let impulse = momentum_y(vh_after, a, b) - momentum_y(vh, w1, w2);
+        // The trailing foot after the impact: v_h + l a du1.
+        let trailing_vy = vh_after[1] + l * a * du1[1];
+        ([a, b], impulse, trailing_vy)
+    }
+}
+
+impl System for Dynamics {
+    fn dim(&self) -> usize {
+        4
+    }
+
+    #[inline]
+    fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) {
+        let [a1, a2] = self.p.accelerations(y);
+        dy[0] = y[2];
+        dy[1] = y[3];
+        dy[2] = a1;
+        dy[3] = a2;
+    }
+
+    fn guards(&self) -> &[Guard] {
+        if self.armed {
+            &GUARDS_ARMED
+        } else {
+            &GUARDS_UNARMED
+        }
+    }
+
+    fn eval_guards(&mut self, _t: f64, y: &[f64], g: &mut [f64]) {
+        let l = self.p.leg_length;
+        g[G_STRIKE] = if self.armed {
+            l * (y[0].cos() - y[1].cos())
+        } else {
+            l * (y[1].sin() - y[0].sin()) - ARM_MARGIN * l
+        };
+        g[1] = y[0] - self.fall;
+        g[2] = y[0] + self.fall;
+        g[3] = y[1] - self.fall;
+        g[4] = y[1] + self.fall;
+        g[G_RUNNING] = self.p.normal_force(y);
+        g[G_STOPPED] = self.p.kinetic_energy(y) - self.stop_energy;
+    }
+}
+
+fn unsupported(field: &'static str, reason: impl Into<String>) -> CompassError {
+    CompassError::Unsupported {
+        field,
+        reason: reason.into(),
+    }
+}
+
+impl CompassGait {
+    /// The reduced path of a compass-gait configuration (the `compass-gait` preset, or any
+    /// configuration with its topology and no hip torque). Fails, naming the field, when the
+    /// configuration is not one: knees, flat feet, an upper body, a hip torque, the `descend`
+    /// touchdown rule or `knee-latched` arming. Masses, lengths, gravity, slope and the `sim`
+    /// options are the configuration's.
+    pub fn from_config(config: &WalkerConfig) -> Result<Self, CompassError> {
+        use biped_model::{BodyKind, FeetKind};
+        let w = &config.walker;
+        if w.topology.knees {
+            return Err(unsupported("walker.topology.knees", "must be false"));
+        }
+        if w.topology.feet != FeetKind::Point {
+            return Err(unsupported("walker.topology.feet", "must be \"point\""));
+        }
+        if w.topology.upper_body != BodyKind::None {
+            return Err(unsupported(
+                "walker.topology.upper_body",
+                "must be \"none\"",
+            ));
+        }
+        let h = &config.hip_torque;
+        for (field, v) in [
+            ("hip_torque.a", h.a),
+            ("hip_torque.b", h.b),
+            ("hip_torque.d", h.d),
+            ("hip_torque.e", h.e),
+            ("hip_torque.h", h.h),
+            ("hip_torque.i", h.i),
+            ("hip_torque.j", h.j),
+            ("hip_torque.other", h.other.unwrap_or(0.0)),
+        ] {
+            if v != 0.0 {
+                return Err(unsupported(
+                    field,
+                    format!("{v}: the reduced path is passive"),
+                ));
+            }
+        }
+        let s = &config.sim;
+        if s.touchdown == Some(TouchdownRule::Descend) {
+            return Err(unsupported(
+                "sim.touchdown",
+                "the reduced path implements `emerge` (the default without knees)",
+            ));
+        }
+        if s.arming != Arming::AnkleAhead {
+            return Err(unsupported(
+                "sim.arming",
+                "the reduced path implements `ankle-ahead`",
+            ));
+        }
+        w.validate()
+            .map_err(|e| unsupported("walker", e.to_string()))?;
+        let m = w.total_mass;
+        let points = [
+            (w.thigh.mass * m, w.thigh.com),
+            (w.shank.mass * m, w.thigh.length + w.shank.com),
+            (w.foot.mass * m, w.leg_length),
+        ];
+        let l = w.leg_length;
+        let sum = |f: &dyn Fn(f64, f64) -> f64| points.iter().map(|&(mk, r)| f(mk, r)).sum();
+        let p = CompassParams {
+            hip_mass: w.hip_mass * m,
+            leg_mass: sum(&|mk, _| mk),
+            leg_first_moment: sum(&|mk, r| mk * r),
+            leg_inertia: sum(&|mk, r| mk * r * r),
+            foot_first_moment: sum(&|mk, r| mk * (l - r)),
+            foot_inertia: sum(&|mk, r| mk * (l - r) * (l - r)),
+            leg_length: l,
+            gravity: w.gravity,
+            slope: w.slope,
+            points,
+        };
+        if p.leg_inertia.is_nan() || p.leg_inertia <= 0.0 {
+            return Err(unsupported(
+                "walker.thigh.mass",
+                "the swing leg needs mass away from the hip",
+            ));
+        }
+        let opts = CompassOptions {
+            method: s.method,
+            rtol: s.rtol,
+            atol: s.atol,
+            max_step: s.max_step,
+            max_step_time: s.max_step_time,
+            fall_angle: s.fall_angle,
+            stop_energy: s.stop_energy,
+        };
+        let start = match config.start.z.as_slice() {
+            [a, b, c, d] => [*a, *b, *c, *d],
+            other => {
+                return Err(unsupported(
+                    "start.z",
+                    format!(
+                        "{} values: the compass section needs (theta1, theta2, dtheta1, dtheta2)",
+                        other.len()
+                    ),
+                ))
+            }
+        };
+        Ok(CompassGait { p, opts, start })
+    }
+
+    /// The same walker at other tolerances (`rtol`, `atol` positive and finite).
+    pub fn with_tolerances(mut self, rtol: f64, atol: f64) -> Result<Self, CompassError> {
+        if !(rtol.is_finite() && rtol > 0.0) {
+            return Err(unsupported("sim.rtol", format!("{rtol}: must be positive")));
+        }
+        if !(atol.is_finite() && atol > 0.0) {
+            return Err(unsupported("sim.atol", format!("{atol}: must be positive")));
+        }
+        self.opts.rtol = rtol;
+        self.opts.atol = atol;
+        Ok(self)
+    }
+
+    /// The lumped parameters.
+    pub fn params(&self) -> &CompassParams {
+        &self.p
+    }
+
+    /// The options.
+    pub fn options(&self) -> &CompassOptions {
+        &self.opts
+    }
+
+    /// The configuration's start, `(theta1, theta2, dtheta1, dtheta2)`.
+    pub fn start(&self) -> &[f64; 4] {
+        &self.start
+    }
+
+    /// One step from the section state `z = (theta1, theta2, dtheta1, dtheta2)`.
+    pub fn step(&self, z: &[f64]) -> Result<CompassStep, MapFailure> {
+        check_section(z, 4)?;
+        let o = &self.opts;
+        match o.method {
+            Method::Dopri5 => {
+                let solver = Dopri5::new(Dopri5Options {
+                    rtol: o.rtol.into(),
+                    atol: o.atol.into(),
+                    h_max: o.max_step,
+                    ..Dopri5Options::default()
+                });
+                self.run(solver.map_err(|e| numerical(0.0, e))?, z)
+            }
+            Method::Dop853 => {
+                let solver = Dop853::new(Dop853Options {
+                    rtol: o.rtol.into(),
+                    atol: o.atol.into(),
+                    h_max: o.max_step,
+                    dense_output: false,
+                    ..Dop853Options::default()
+                });
+                self.run(solver.map_err(|e| numerical(0.0, e))?, z)
+            }
+        }
+    }
+
+    fn run<St: integrators::Stepper>(
+        &self,
+        mut solver: St,
+        z: &[f64],
+    ) -> Result<CompassStep, MapFailure> {
+        let y0 = [z[0], z[1], z[2], z[3]];
+        let l = self.p.leg_length;
+        let mut sys = Dynamics {
+            p: self.p,
+            fall: self.opts.fall_angle,
+            stop_energy: self.opts.stop_energy,
+            armed: l * (z[1].sin() - z[0].sin()) >= ARM_MARGIN * l,
+        };
+        let t_end = self.opts.max_step_time;
+        let fail = |kind, t, detail: String| Err(MapFailure::StepFailed { kind, t, detail });
+        let n0 = self.p.normal_force(&y0);
+        if n0.is_nan() || n0 <= 0.0 {
+            // The general engine's force check at the start of a phase: the foot lets go.
+            return fail(
+                FailureKind::Running,
+                0.0,
+                format!(
+                    "the stance foot's normal force at the start is {n0:.3e} N: no contact left"
+                ),
+            );
+        }
+        solver
+            .init(&mut sys, 0.0, &y0)
+            .map_err(|e| numerical(0.0, e))?;
+        let mut arming_time = 0.0;
+        loop {
+            let event = loop {
+                match solver.step(&mut sys, t_end) {
+                    Ok(StopReason::InternalStep) => {}
+                    Ok(StopReason::Event(e)) if e.terminal => break e,
+                    Ok(StopReason::Event(_)) => {}
+                    Ok(StopReason::StopTime) => {
+                        return fail(
+                            FailureKind::StepTime,
+                            solver.t(),
+                            format!("no foot-strike within {t_end} s"),
+                        )
+                    }
+                    Err(e) => return Err(numerical(solver.t(), e)),
+                }
+            };
+            let y = &event.y;
+            match event.guard {
+                G_STRIKE if !sys.armed => {
+                    arming_time = event.t;
+                    sys.armed = true;
+                    solver
+                        .reset(&mut sys, event.t, &event.y)
+                        .map_err(|e| numerical(event.t, e))?;
+                }
+                G_STRIKE => {
+                    let before = [y[0], y[1], y[2], y[3]];
+                    let ([a, b], impulse, trailing_vy) = self.p.impact(&before);
+                    if !(impulse > 0.0 && trailing_vy > 0.0) {
+                        return fail(
+                            FailureKind::Numerical,
+                            event.t,
+                            format!(
+                                "outside the reduced compass path: new-contact normal impulse \
+                                 {impulse:.3e} N s, trailing foot normal velocity \
+                                 {trailing_vy:.3e} m/s after the impact (use the general engine)"
+                            ),
+                        );
+                    }
+                    let after = [y[1], y[0], b, a];
+                    let loss = self.p.kinetic_energy(&before) - self.p.kinetic_energy(&after);
+                    return Ok(CompassStep {
+                        z: after,
+                        before,
+                        step_time: event.t,
+                        arming_time,
+                        step_length: y[1].sin() - y[0].sin(),
+                        impact_loss: loss,
+                        normal_impulse: impulse,
+                        rhs_evals: solver.stats().rhs_evals,
+                    });
+                }
+                G_RUNNING => {
+                    return fail(
+                        FailureKind::Running,
+                        event.t,
+                        "the stance foot's normal force fell to 0: no contact left".into(),
+                    )
+                }
+                G_STOPPED => {
+                    return fail(
+                        FailureKind::Stopped,
+                        event.t,
+                        format!("kinetic energy below {} J", self.opts.stop_energy),
+                    )
+                }
+                _ => {
+                    return fail(
+                        FailureKind::Fall,
+                        event.t,
+                        format!(
+                            "a leg angle left [-{0}, {0}] rad (theta1 = {1:.4}, theta2 = {2:.4})",
+                            self.opts.fall_angle, y[0], y[1]
+                        ),
+                    )
+                }
+            }
+        }
+    }
+}
+
+impl StepMap for CompassGait {
+    fn dim(&self) -> usize {
+        4
+    }
+
+    fn names(&self) -> Vec<String> {
+        ["theta1", "theta2", "dtheta1", "dtheta2"]
+            .map(String::from)
+            .to_vec()
+    }
+
+    fn apply(&self, z: &[f64]) -> Result<MapStep, MapFailure> {
+        let s = self.step(z)?;
+        Ok(MapStep {
+            z: s.z.to_vec(),
+            step_time: s.step_time,
+            step_length: s.step_length,
+            record: None,
+        })
+    }
+}
