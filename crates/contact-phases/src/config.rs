@@ -107,6 +107,26 @@ pub enum Arming {
     KneeLatched,
 }
 
+/// The arriving foot's ankle during its touchdown impact (MODEL.md 6, "Impacts").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum ArrivalAnkle {
+    /// Locked to its shank for the impulse solve, freed right after (MODEL.md's choice; the
+    /// default).
+    #[default]
+    Rigid,
+    /// Rigid, except when the other foot is flat on the ground. Then a rigid arriving ankle
+    /// closes the loop ground - trailing ankle - hip - arriving heel into a rigid triangle
+    /// (8 constraint rows on 8 coordinates with the knee latched), so the impulse rule must
+    /// release the trailing heel and a heel-strike F can never be followed by H (the paper's
+    /// gaits 1, 2 and 3); with the ankle a spring for that impact the loop keeps one degree of
+    /// freedom. Not MODEL.md's default: an alternative for studying those gaits.
+    RigidUnlessTrailingFlat,
+    /// Always a spring: no impulsive ankle torque (the light foot takes the impulse and spins;
+    /// MODEL.md's reason for its choice).
+    Spring,
+}
+
 /// Where a Poincare section is taken (MODEL.md 7).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
@@ -159,6 +179,8 @@ pub struct SimOptions {
     pub chatter_fraction: f64,
     /// Arming rule of the swing foot. Default `ankle-ahead` (MODEL.md 6).
     pub arming: Arming,
+    /// The arriving foot's ankle during its touchdown impact. Default `rigid` (MODEL.md 6).
+    pub arrival_ankle: ArrivalAnkle,
     /// Touchdown rule; `None` picks by topology (descend with knees, emerge without).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub touchdown: Option<TouchdownRule>,
@@ -181,6 +203,7 @@ impl Default for SimOptions {
             chatter_fraction: 0.01,
             touchdown: None,
             arming: Arming::default(),
+            arrival_ankle: ArrivalAnkle::default(),
             sample_dt: 0.0,
         }
     }

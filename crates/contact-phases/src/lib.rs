@@ -38,8 +38,8 @@ pub mod section;
 pub mod sim;
 
 pub use config::{
-    Arming, HipSchedule, Method, SectionEvent, SimOptions, Start, TouchdownRule, WalkerConfig,
-    PAPER_STIFFNESS, PRESETS,
+    Arming, ArrivalAnkle, HipSchedule, Method, SectionEvent, SimOptions, Start, TouchdownRule,
+    WalkerConfig, PAPER_STIFFNESS, PRESETS,
 };
 pub use error::PhaseError;
 pub use gsection::{general_section, general_state, GeneralSection};

@@ -34,7 +34,7 @@ use integrators::{
     Tolerance,
 };
 
-use crate::config::{Arming, Method, SectionEvent, TouchdownRule, WalkerConfig};
+use crate::config::{Arming, ArrivalAnkle, Method, SectionEvent, TouchdownRule, WalkerConfig};
 use crate::error::PhaseError;
 use crate::hybrid::{
     contact_points, normal_row, release, touch, AnkleMode, ContactKind, FootContact, FootPoint,
@@ -923,7 +923,14 @@ impl<'a> StepRun<'a> {
                 KneeState::Latched => {}
             }
         }
-        let lock = if from_air { Some(leg) } else { None };
+        let other_flat = matches!(h.contact[1 - i], FootContact::Flat { .. });
+        let lock = match self.sim.config.sim.arrival_ankle {
+            _ if !from_air => None,
+            ArrivalAnkle::Rigid => Some(leg),
+            ArrivalAnkle::RigidUnlessTrailingFlat if other_flat => None,
+            ArrivalAnkle::RigidUnlessTrailingFlat => Some(leg),
+            ArrivalAnkle::Spring => None,
+        };
         let ke_before = w.kinetic_energy(&self.st.q, &self.st.qd)?;
         let Some(out) = self.resolve_impact(h, Some((leg, pt)), lock)? else {
             self.events.push(EventRecord {
