@@ -708,8 +708,20 @@ fn report(
         let at_paper_k = (a.k_a - ka).abs() < 1e-9 && (a.k_b - kb).abs() < 1e-9;
         let same_gait = matches!(&run.summary, Ok(s) if s.gait == Some(run.n as u8) && s.stable);
         let agrees = same_gait && at_paper_k;
+        let mass = run.config.walker.total_mass;
+        let exact = matches!(&run.summary, Ok(s) if s.exact);
+        let paper_has_fh = contact_phases::record::GAITS[i].contains("F H");
         let why = if agrees {
-            "agrees".to_string()
+            let mut w = "agrees".to_string();
+            if mass != 10.0 {
+                let _ = write!(w, ", with M = {mass} kg (MODEL.md's default is 10 kg)");
+            }
+            if !exact {
+                w.push_str("; inexact: an unlabelled phase (the new stance foot rocking on its heel) lasts over the chatter threshold");
+            }
+            w
+        } else if paper_has_fh {
+            "differs: impossible in this model. Its sequence has a heel-strike F followed by H, and a heel-strike with the trailing foot flat always releases the trailing heel: with MODEL.md's rigid arriving ankle the loop ground - trailing ankle - hip - arriving heel is a rigid triangle (8 constraint rows on 8 coordinates), and with a spring ankle the arriving heel bounces off (test `heel_strike_on_a_flat_trailing_foot`). No torque schedule or mass changes this".to_string()
         } else if same_gait {
             format!(
                 "differs: a stable gait {} exists, but at K = ({:.2}, {:.2}), not at the paper's stiffness (see the preset description)",
@@ -817,6 +829,11 @@ fn report(
         })
         .collect();
     let _ = writeln!(r, "| basins: gaits 1, 2 larger than 3, 4, 5; gait 2 larger than gait 1 | Figs. 16, 20, 23, 26 | {} | {} |", if basins.is_empty() { "no stable gait to take a basin of".into() } else { basins.join(", ") }, if basins.len() == 5 { "compare" } else { "incomplete" });
+    // The atlases start from the first preset with a fixed point (as `run` builds them).
+    let atlas_mass = runs
+        .iter()
+        .find(|r| r.summary.is_ok())
+        .map_or(f64::NAN, |r| r.config.walker.total_mass);
     for (name, a) in atlases {
         let mut counts: Vec<(String, usize)> = Vec::new();
         for p in a.points.iter().filter(|p| p.found && p.stable) {
@@ -847,7 +864,7 @@ fn report(
                 .collect::<Vec<_>>()
                 .join(", ")
         };
-        let _ = writeln!(r, "| gait 3 where K_a, K_b close and large; 4, 5 where K_b/K_a large | section 4.1 | {name} ({ranges}, {} points): {found} | differs: only the gait-5 pattern was found, at K_a >= about 70, in narrow regions (see `{name}.png`) |", a.points.len());
+        let _ = writeln!(r, "| gait 3 where K_a, K_b close and large; 4, 5 where K_b/K_a large | section 4.1 | {name} ({ranges}, {} points): {found} | differs: with the atlas base (M = {} kg) only the gait-5 pattern was found, at K_a >= about 70, in narrow regions (see `{name}.png`) |", a.points.len(), atlas_mass);
     }
     let (m_lo, m_hi) = mass
         .iter()
@@ -857,7 +874,7 @@ fn report(
         });
     let _ = writeln!(
         r,
-        "| total mass M (the paper leaves it open) | - | M = 10 kg (MODEL.md 1); the prototype gait, torques and stiffness fixed in N m, exists for M in [{m_lo:.2}, {m_hi:.2}] kg | not calibrated: no paper gait is reproduced at any M yet, so there is nothing to fit; the narrow window shows how sensitive the gaits are to M |"
+        "| total mass M (the paper leaves it open) | - | M = 10 kg (MODEL.md 1) by default; the prototype gait, torques and stiffness fixed in N m, exists for M in [{m_lo:.2}, {m_hi:.2}] kg. A stable gait 5 at the paper's K = (40, 95) was found with M = 4, 4.5 and 5 kg (`biped search-actuation --gait 5 --ka 40 --kb 95 --mass M --seed 1`, torques and stiffness scaled by M / 10 on the way) and not with M = 6, 7, 8 or 10 kg; the `gait5` preset has M = 4 kg | partly calibrated: M of about 4-5 kg reproduces gait 5 at the paper's stiffness (not its velocity); gaits 1-3 are impossible at any M (above); gait 4 was not found at M = 4 or 10 kg |"
     );
     let _ = writeln!(
         r,

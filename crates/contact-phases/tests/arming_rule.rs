@@ -2,13 +2,15 @@
 //! foot's heel and toe are armed once its ankle passes the stance ankle, so a swing heel that
 //! meets the ground then with the knee still flexed is a heel-strike that releases the shank:
 //! a failure. Under the alternative `knee-latched` rule the same contact is scuffing until the
-//! knee has latched. Constructed with the gait-5 preset's schedule at K_a = 71, where the
-//! swing heel meets the ground a third of a second into the step with the knee still free.
+//! knee has latched. Constructed with the M = 10 kg gait-5 schedule found at K = (72.8, 99.9)
+//! (`tests/data/gait5_m10_k72.8.toml`, the `gait5` preset of an earlier version) at K_a = 71,
+//! where the swing heel meets the ground a third of a second into the step with the knee still
+//! free.
 
 use contact_phases::{Arming, FailureKind, Simulator, WalkerConfig};
 
 fn first_step(arming: Arming) -> contact_phases::StepRecord {
-    let mut cfg = WalkerConfig::preset("gait5").unwrap();
+    let mut cfg = WalkerConfig::from_toml_str(include_str!("data/gait5_m10_k72.8.toml")).unwrap();
     cfg.walker.ankle.k_a = 71.0;
     cfg.sim.arming = arming;
     let sim = Simulator::new(cfg).unwrap();
