@@ -778,8 +778,12 @@ fn report(
         .as_ref()
         .is_some_and(|(p, _, _)| (40.0..=50.0).contains(p));
     let _ = writeln!(r, "| gait 1 turns into gait 2 as K_a grows (K_b = 1.8 K_a) | between K_a = 40 and 50 | {crit} | {} |", if crit_ok { "agrees" } else { "differs (see the stiffness study below)" });
+    // Orderings and basins compare our gaits with the paper's: only presets that give their
+    // own gait take part (a gait-5 pattern found at gait 3's stiffness is not gait 3).
+    let own_gait = |r: &GaitRun| matches!(&r.summary, Ok(s) if s.gait == Some(r.n as u8));
     let summaries: Vec<(usize, &GaitSummary)> = runs
         .iter()
+        .filter(|r| own_gait(r))
         .filter_map(|r| r.summary.as_ref().ok().map(|s| (r.n, s)))
         .collect();
     let by = |f: &dyn Fn(&GaitSummary) -> f64| {
@@ -822,6 +826,7 @@ fn report(
     );
     let basins: Vec<String> = runs
         .iter()
+        .filter(|r| own_gait(r))
         .filter_map(|r| {
             r.basin
                 .as_ref()
