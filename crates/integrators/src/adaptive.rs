@@ -354,3 +354,79 @@ pub(crate) fn judge(
     }
     Ok(Verdict::Accept(h_next.min(h_max).max(h_min)))
 }
+
+/// What a Dormand-Prince method does after a trial step ([`decide`]).
+pub(crate) enum Trial {
+    /// Redo the step with size `h`; `failure` is the non-finite error that caused the retry,
+    /// reported if the retries run out.
+    Retry {
+        /// The new trial size.
+        h: f64,
+        /// Why, when the trial produced NaN or infinite values.
+        failure: Option<Error>,
+    },
+    /// The step is accepted; the next step's size (`None` with a fixed step).
+    Accept(Option<f64>),
+}
+
+/// The decision after a trial step of size `h` from `t`, shared by DOPRI5 and DOP853:
+/// a trial with non-finite values (`non_finite`, the error to report) is retried with
+/// `h * fac_min` while that stays at least `h_min` and advances `t` (a fixed step cannot
+/// retry); otherwise the error norm `err` is [`judge`]d (adaptive steps) or the step is
+/// accepted (fixed steps). Counts rejections in `stats` and keeps `rejected_last`.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn decide(
+    ctrl: &mut Controller,
+    stats: &mut crate::Stats,
+    rejected_last: &mut bool,
+    non_finite: Option<Error>,
+    err: f64,
+    (h, t, h_prop, last): (f64, f64, f64, bool),
+    fixed: bool,
+    fac_min: f64,
+    (h_min, h_max): (f64, f64),
+) -> Result<Trial, Error> {
+    if let Some(e) = non_finite {
+        stats.rejected += 1;
+        *rejected_last = true;
+        let h_next = h * fac_min;
+        if fixed || h_next < h_min || !(t + h_next > t) {
+            return Err(e);
+        }
+        return Ok(Trial::Retry {
+            h: h_next,
+            failure: Some(e),
+        });
+    }
+    if fixed {
+        *rejected_last = false;
+        return Ok(Trial::Accept(None));
+    }
+    match judge(
+        ctrl,
+        err,
+        h,
+        t,
+        h_prop,
+        last,
+        *rejected_last,
+        (h_min, h_max),
+    ) {
+        Err(e) => {
+            stats.rejected += 1;
+            Err(e)
+        }
+        Ok(Verdict::Reject(h_next)) => {
+            stats.rejected += 1;
+            *rejected_last = true;
+            Ok(Trial::Retry {
+                h: h_next,
+                failure: None,
+            })
+        }
+        Ok(Verdict::Accept(h_next)) => {
+            *rejected_last = false;
+            Ok(Trial::Accept(Some(h_next)))
+        }
+    }
+}

@@ -1,6 +1,6 @@
 //! The adaptive Dormand–Prince 5(4) method with dense output.
 
-use crate::adaptive::{judge, Common, Controller, Scales, Tolerance, Verdict};
+use crate::adaptive::{decide, Common, Controller, Scales, Tolerance, Trial};
 use crate::events::EventTol;
 use crate::sealed::{all_finite, Core, DenseKind, Method};
 use crate::tableau::{DP5_A2, DP5_A3, DP5_A4, DP5_A5, DP5_A6, DP5_B, DP5_C, DP5_E};
@@ -328,7 +328,7 @@ impl Method for Dopri5 {
                     (sum / n as f64).sqrt()
                 }
             };
-            if !finite || err.is_nan() {
+            let non_finite = if !finite || err.is_nan() {
                 let stages_ok = [&*k2, &*k3, &*k4, &*k5, &*k6, &*k7]
                     .iter()
                     .all(|k| all_finite(k));
@@ -337,45 +337,29 @@ impl Method for Dopri5 {
                 } else {
                     Error::NonFiniteDerivative { t }
                 };
-                c.stats.rejected += 1;
-                self.rejected_last = true;
-                let h_next = h * o.fac_min;
-                if fixed.is_some() || h_next < o.h_min || !(t + h_next > t) {
-                    return Err(e);
+                Some(e)
+            } else {
+                None
+            };
+            match decide(
+                &mut self.ctrl,
+                &mut c.stats,
+                &mut self.rejected_last,
+                non_finite,
+                err,
+                (h, t, h_prop, last),
+                fixed.is_some(),
+                o.fac_min,
+                (o.h_min, o.h_max),
+            )? {
+                Trial::Retry { h, failure: f } => {
+                    self.h = h;
+                    failure = f;
+                    continue;
                 }
-                self.h = h_next;
-                failure = Some(e);
-                continue;
+                Trial::Accept(Some(h_next)) => self.h = h_next,
+                Trial::Accept(None) => {}
             }
-
-            if fixed.is_none() {
-                let bounds = (o.h_min, o.h_max);
-                let verdict = judge(
-                    &mut self.ctrl,
-                    err,
-                    h,
-                    t,
-                    h_prop,
-                    last,
-                    self.rejected_last,
-                    bounds,
-                );
-                match verdict {
-                    Err(e) => {
-                        c.stats.rejected += 1;
-                        return Err(e);
-                    }
-                    Ok(Verdict::Reject(h_next)) => {
-                        c.stats.rejected += 1;
-                        self.rejected_last = true;
-                        self.h = h_next;
-                        failure = None;
-                        continue;
-                    }
-                    Ok(Verdict::Accept(h_next)) => self.h = h_next,
-                }
-            }
-            self.rejected_last = false;
 
             // Dense output data by buffer swaps (no copies): y0, k1, k3..k6 into the
             // interpolant; the new y and f (= y1, k7, FSAL) are its end data.
