@@ -340,17 +340,7 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<String, UserError> {
     // Foot angles and trailing-heel force (Figs. 11, 13) along the branch at the paper's K_a.
     foot_figures(&runs, &branches, out)?;
     // 4. The atlas over K_a x K_b (the paper's range), and a finer one where our gaits live.
-    let base = runs
-        .iter()
-        .find(|r| r.summary.is_ok())
-        .map(|r| {
-            let mut c = r.config.clone();
-            if let Ok(s) = &r.summary {
-                c.start.z = s.z.clone();
-            }
-            c
-        })
-        .unwrap_or_else(|| runs[0].config.clone());
+    let base = atlas_base(&runs);
     let mut atlases: Vec<(String, Atlas)> = Vec::new();
     if !(args.quick || args.atlas_n == 0) {
         for (name, ka, kb) in [
@@ -465,6 +455,21 @@ fn stiffness_study(runs: &[GaitRun]) -> Vec<Branch> {
         }
     }
     branches
+}
+
+/// The configuration the atlases start from: the first preset with a fixed point, started
+/// at it (else the first preset).
+fn atlas_base(runs: &[GaitRun]) -> WalkerConfig {
+    runs.iter()
+        .find(|r| r.summary.is_ok())
+        .map(|r| {
+            let mut c = r.config.clone();
+            if let Ok(s) = &r.summary {
+                c.start.z = s.z.clone();
+            }
+            c
+        })
+        .unwrap_or_else(|| runs[0].config.clone())
 }
 
 fn mass_study() -> Vec<Branch> {
@@ -834,11 +839,7 @@ fn report(
         })
         .collect();
     let _ = writeln!(r, "| basins: gaits 1, 2 larger than 3, 4, 5; gait 2 larger than gait 1 | Figs. 16, 20, 23, 26 | {} | {} |", if basins.is_empty() { "no stable gait to take a basin of".into() } else { basins.join(", ") }, if basins.len() == 5 { "compare" } else { "incomplete" });
-    // The atlases start from the first preset with a fixed point (as `run` builds them).
-    let atlas_mass = runs
-        .iter()
-        .find(|r| r.summary.is_ok())
-        .map_or(f64::NAN, |r| r.config.walker.total_mass);
+    let atlas_mass = atlas_base(runs).walker.total_mass;
     for (name, a) in atlases {
         let mut counts: Vec<(String, usize)> = Vec::new();
         for p in a.points.iter().filter(|p| p.found && p.stable) {

@@ -3,19 +3,8 @@
 //! stiffness K = (40, 95). The search is seeded and deterministic, so rerunning it gives a
 //! schedule whose fixed point is the preset's. About 6 s in release.
 
-use std::process::Command;
-
-fn biped(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_biped"))
-        .args(args)
-        .output()
-        .expect("run biped");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
+mod common;
+use common::biped;
 
 #[test]
 fn search_actuation_finds_the_gait5_preset() {

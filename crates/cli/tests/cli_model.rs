@@ -3,19 +3,8 @@
 //! by `biped config` read back by `--config` to the same parameters, and bad input answered
 //! with a message naming the file, the field and the reason, and exit code 2.
 
-use std::process::Command;
-
-fn biped(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_biped"))
-        .args(args)
-        .output()
-        .expect("run biped");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
+mod common;
+use common::biped;
 
 fn tmp(name: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("biped-cli-test-{}", std::process::id()));

@@ -3,19 +3,8 @@
 //! compass gait (stable, seconds and metres), a basin written to CSV/PNG/SVG, and a basin
 //! run as two shards that `biped merge` joins into exactly the unsharded CSV.
 
-use std::process::Command;
-
-fn biped(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_biped"))
-        .args(args)
-        .output()
-        .expect("run biped");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
+mod common;
+use common::biped;
 
 fn tmp(name: &str) -> std::path::PathBuf {
     std::env::temp_dir().join(format!("biped-cli-search-{}-{name}", std::process::id()))

@@ -2,19 +2,8 @@
 //! (every step completed, the ledger closed, a positive speed), the CSV files of `--out` with
 //! their header rows, and bad arguments answered with a message and exit code 2.
 
-use std::process::Command;
-
-fn biped(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_biped"))
-        .args(args)
-        .output()
-        .expect("run biped");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
+mod common;
+use common::biped;
 
 #[test]
 fn json_report_of_the_compass_gait() {
