@@ -77,6 +77,7 @@ pub(crate) struct Common<'a> {
     pub event_tol_rel: f64,
     pub event_tol_abs: f64,
     pub event_restart_factor: f64,
+    pub event_samples: usize,
 }
 
 impl Common<'_> {
@@ -127,6 +128,7 @@ impl Common<'_> {
             self.event_tol_rel,
             self.event_tol_abs,
             self.event_restart_factor,
+            self.event_samples,
         )
     }
 }

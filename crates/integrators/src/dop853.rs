@@ -62,6 +62,14 @@ pub struct Dop853Options {
     pub event_tol_abs: f64,
     /// Length of the restart window in units of the event time tolerance (default `100`).
     pub event_restart_factor: f64,
+    /// Interior points of each accepted step at which the guards are also evaluated, on the
+    /// step's dense output (default `0`: guard signs are compared at the step ends only, as
+    /// in Hairer's codes). With `k > 0` a guard that crosses zero and comes back within one
+    /// step (two crossings, equal signs at both ends) is still located, provided the samples
+    /// split the step finely enough to see it; the first admitted crossing of each guard in
+    /// the step is the one located. Costs `k` guard evaluations per step (and, for DOP853
+    /// without `dense_output`, the three extra stages of the interpolant). At most 1000.
+    pub event_samples: usize,
 }
 
 impl Default for Dop853Options {
@@ -82,6 +90,7 @@ impl Default for Dop853Options {
             event_tol_rel: EventTol::DEFAULT.rel,
             event_tol_abs: EventTol::DEFAULT.abs,
             event_restart_factor: EventTol::DEFAULT.restart_factor,
+            event_samples: EventTol::DEFAULT.samples,
         }
     }
 }
@@ -145,6 +154,7 @@ impl Dop853 {
             event_tol_rel: opts.event_tol_rel,
             event_tol_abs: opts.event_tol_abs,
             event_restart_factor: opts.event_restart_factor,
+            event_samples: opts.event_samples,
         }
         .validate()?;
         // DOP853: expo1 = 1/8 - 0.2 beta.

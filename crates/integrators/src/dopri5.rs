@@ -49,6 +49,14 @@ pub struct Dopri5Options {
     pub event_tol_abs: f64,
     /// Length of the restart window in units of the event time tolerance (default `100`).
     pub event_restart_factor: f64,
+    /// Interior points of each accepted step at which the guards are also evaluated, on the
+    /// step's dense output (default `0`: guard signs are compared at the step ends only, as
+    /// in Hairer's codes). With `k > 0` a guard that crosses zero and comes back within one
+    /// step (two crossings, equal signs at both ends) is still located, provided the samples
+    /// split the step finely enough to see it; the first admitted crossing of each guard in
+    /// the step is the one located. Costs `k` guard evaluations per step (and, for DOP853
+    /// without `dense_output`, the three extra stages of the interpolant). At most 1000.
+    pub event_samples: usize,
 }
 
 impl Default for Dopri5Options {
@@ -68,6 +76,7 @@ impl Default for Dopri5Options {
             event_tol_rel: EventTol::DEFAULT.rel,
             event_tol_abs: EventTol::DEFAULT.abs,
             event_restart_factor: EventTol::DEFAULT.restart_factor,
+            event_samples: EventTol::DEFAULT.samples,
         }
     }
 }
@@ -115,6 +124,7 @@ impl Dopri5 {
             event_tol_rel: opts.event_tol_rel,
             event_tol_abs: opts.event_tol_abs,
             event_restart_factor: opts.event_restart_factor,
+            event_samples: opts.event_samples,
         }
         .validate()?;
         // DOPRI5: expo1 = 1/5 - 0.75 beta.

@@ -16,6 +16,8 @@ pub struct EventTol {
     pub abs: f64,
     /// Restart window in units of the time tolerance.
     pub restart_factor: f64,
+    /// Interior points of each accepted step at which the guards are also evaluated.
+    pub samples: usize,
 }
 
 impl EventTol {
@@ -23,10 +25,19 @@ impl EventTol {
         rel: 1e-13,
         abs: 1e-13,
         restart_factor: 100.0,
+        samples: 0,
     };
 
+    /// Largest accepted `event_samples`.
+    pub(crate) const MAX_SAMPLES: usize = 1000;
+
     /// Validated tolerances.
-    pub(crate) fn new(rel: f64, abs: f64, restart_factor: f64) -> Result<Self, Error> {
+    pub(crate) fn new(
+        rel: f64,
+        abs: f64,
+        restart_factor: f64,
+        samples: usize,
+    ) -> Result<Self, Error> {
         check_tol("event_tol_rel", rel)?;
         check_tol("event_tol_abs", abs)?;
         if !(restart_factor.is_finite() && restart_factor >= 0.0) {
@@ -36,10 +47,18 @@ impl EventTol {
                 reason: "must be finite and >= 0",
             });
         }
+        if samples > Self::MAX_SAMPLES {
+            return Err(Error::InvalidOption {
+                name: "event_samples",
+                value: samples as f64,
+                reason: "must be <= 1000",
+            });
+        }
         Ok(Self {
             rel,
             abs,
             restart_factor,
+            samples,
         })
     }
 

@@ -94,9 +94,14 @@
 //! (the step is not truncated); after a terminal one its state is moved to the event, so
 //! `t()` and `y()` return the event point.
 //!
-//! **Limitation**: signs are compared only at step ends, so two sign changes of one guard
-//! inside a single step are missed. Bound the step ([`Dopri5Options::h_max`], or a smaller
-//! [`Rk4`] step) below the shortest interval between zeros where this matters.
+//! **Limitation**: by default signs are compared only at step ends, so two sign changes of
+//! one guard inside a single step are missed. Either bound the step
+//! ([`Dopri5Options::h_max`], or a smaller [`Rk4`] step) below the shortest interval between
+//! zeros, or set `event_samples = k` (every method's options): the guards are then also
+//! evaluated at `k` equally spaced interior points of each accepted step, on its dense
+//! output, the scan above runs over the `k + 1` sub-intervals, and each guard's first
+//! admitted crossing in the step is bracketed in its sub-interval (a dip narrower than
+//! `h / (k + 1)` can still hide). One crossing per guard and step is reported.
 //!
 //! ## Restarts
 //!

@@ -219,8 +219,14 @@ pub struct Core {
     pub sign_old: Vec<i8>,
     /// Scratch state for interior guard evaluations.
     pub y_tmp: Vec<f64>,
-    /// Located crossings of the current step: (guard, time).
-    pub cands: Vec<(usize, f64)>,
+    /// Crossings of the current step, bracketed, then located.
+    pub cands: Vec<Cand>,
+    /// Guard values at the previous interior sample (`event_samples > 0`).
+    pub g_sa: Vec<f64>,
+    /// Guard values at the current interior sample.
+    pub g_sb: Vec<f64>,
+    /// Running signs of the interior scan.
+    pub scan_sign: Vec<i8>,
     /// Events located but not yet returned.
     pub pending: VecDeque<Event>,
     /// End of the restart window.
@@ -250,6 +256,9 @@ impl Core {
             sign_old: Vec::new(),
             y_tmp: Vec::new(),
             cands: Vec::new(),
+            g_sa: Vec::new(),
+            g_sb: Vec::new(),
+            scan_sign: Vec::new(),
             pending: VecDeque::new(),
             restart_until: 0.0,
         }
@@ -305,6 +314,8 @@ impl Core {
             &mut self.g_new,
             &mut self.g_left,
             &mut self.g_tmp,
+            &mut self.g_sa,
+            &mut self.g_sb,
         ] {
             g.clear();
             g.resize(m, 0.0);
@@ -313,6 +324,8 @@ impl Core {
         self.sign.resize(m, 0);
         self.sign_old.clear();
         self.sign_old.resize(m, 0);
+        self.scan_sign.clear();
+        self.scan_sign.resize(m, 0);
         self.cands.clear();
         self.cands.reserve(m);
         if m > 0 {
@@ -502,7 +515,80 @@ impl Core {
             }
             *s = if g1 == 0.0 { -s0 } else { sgn(g1) };
             if guard.direction.admits(s0 < 0) {
-                self.cands.push((i, t1));
+                self.cands.push(Cand {
+                    guard: i,
+                    t: t1,
+                    ta: tl,
+                    ga: self.g_left.get(i).copied().unwrap_or(0.0),
+                    tb: t1,
+                    gb: g1,
+                    sign: s0,
+                });
+            }
+        }
+        if self.ev.samples > 0 {
+            // Interior samples: the first admitted crossing of each sampled guard, in its
+            // sub-bracket (unsampled guards keep their step-end bracket).
+            let guards = &self.guards;
+            self.cands
+                .retain(|c| guards.get(c.guard).is_some_and(|g| !g.sampled));
+            self.complete_dense(sys)?;
+            self.scan_sign.copy_from_slice(&self.sign_old);
+            for (s, g) in self.scan_sign.iter_mut().zip(&self.guards) {
+                if !g.sampled {
+                    *s = DONE;
+                }
+            }
+            self.g_sa.copy_from_slice(&self.g_left);
+            let k = self.ev.samples;
+            let mut ta = tl;
+            for j in 1..=k + 1 {
+                let tb = if j == k + 1 {
+                    self.g_sb.copy_from_slice(&self.g_new);
+                    t1
+                } else {
+                    let tj = tl + (t1 - tl) * (j as f64 / (k + 1) as f64);
+                    self.dense.eval(tj, &self.y, &self.f, &mut self.y_tmp);
+                    self.g_sb.fill(0.0);
+                    sys.eval_sampled_guards(tj, &self.y_tmp, &mut self.g_sb);
+                    self.stats.guard_evals += 1;
+                    check_guards(&self.g_sb, tj)?;
+                    tj
+                };
+                for (i, (guard, s)) in self
+                    .guards
+                    .iter()
+                    .zip(self.scan_sign.iter_mut())
+                    .enumerate()
+                {
+                    let (s0, gb) = (*s, self.g_sb.get(i).copied().unwrap_or(0.0));
+                    if s0 == DONE {
+                        continue;
+                    }
+                    if s0 == 0 {
+                        *s = sgn(gb);
+                        continue;
+                    }
+                    if !(if s0 > 0 { gb <= 0.0 } else { gb >= 0.0 }) {
+                        continue;
+                    }
+                    if guard.direction.admits(s0 < 0) {
+                        self.cands.push(Cand {
+                            guard: i,
+                            t: tb,
+                            ta,
+                            ga: self.g_sa.get(i).copied().unwrap_or(0.0),
+                            tb,
+                            gb,
+                            sign: s0,
+                        });
+                        *s = DONE; // one crossing per guard and step
+                    } else {
+                        *s = if gb == 0.0 { -s0 } else { sgn(gb) };
+                    }
+                }
+                std::mem::swap(&mut self.g_sa, &mut self.g_sb);
+                ta = tb;
             }
         }
         if self.cands.is_empty() {
@@ -514,10 +600,8 @@ impl Core {
         self.complete_dense(sys)?;
         let tol = self.ev.tol(t1);
         for c in self.cands.iter_mut() {
-            let i = c.0;
-            let s = f64::from(self.sign_old.get(i).copied().unwrap_or(0));
-            let fa = s * self.g_left.get(i).copied().unwrap_or(0.0);
-            let fb = s * self.g_new.get(i).copied().unwrap_or(0.0);
+            let i = c.guard;
+            let s = f64::from(c.sign);
             let (dense, y, f, y_tmp, g_tmp, stats) = (
                 &self.dense,
                 &self.y,
@@ -526,7 +610,7 @@ impl Core {
                 &mut self.g_tmp,
                 &mut self.stats,
             );
-            c.1 = find_crossing(tl, fa, t1, fb, tol, |t| {
+            c.t = find_crossing(c.ta, s * c.ga, c.tb, s * c.gb, tol, |t| {
                 dense.eval(t, y, f, y_tmp);
                 sys.eval_guards(t, y_tmp, g_tmp);
                 stats.guard_evals += 1;
@@ -539,26 +623,28 @@ impl Core {
 
         // Earliest terminal crossing; ties within `tol` go to the lowest index.
         let mut term: Option<(usize, f64)> = None;
-        for &(i, tc) in &self.cands {
-            let terminal = self.guards.get(i).is_some_and(|g| g.terminal);
-            if terminal && term.is_none_or(|(_, tb)| tc < tb - tol) {
-                term = Some((i, tc));
+        for c in &self.cands {
+            let terminal = self.guards.get(c.guard).is_some_and(|g| g.terminal);
+            if terminal && term.is_none_or(|(_, tb)| c.t < tb - tol) {
+                term = Some((c.guard, c.t));
             }
         }
         // Non-terminal crossings up to the terminal one (within `tol`), in (time, index) order.
         let limit = term.map_or(f64::INFINITY, |(_, tt)| tt + tol);
         let guards = &self.guards;
+        let sign_term =
+            term.and_then(|(ie, _)| self.cands.iter().find(|c| c.guard == ie).map(|c| c.sign));
         self.cands
-            .retain(|&(i, tc)| !guards.get(i).is_some_and(|g| g.terminal) && tc <= limit);
+            .retain(|c| !guards.get(c.guard).is_some_and(|g| g.terminal) && c.t <= limit);
         self.cands
-            .sort_unstable_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
-        for &(i, tc) in &self.cands {
+            .sort_unstable_by(|a, b| a.t.total_cmp(&b.t).then(a.guard.cmp(&b.guard)));
+        for c in &self.cands {
             let mut ye = vec![0.0; self.n];
-            self.dense.eval(tc, &self.y, &self.f, &mut ye);
+            self.dense.eval(c.t, &self.y, &self.f, &mut ye);
             self.pending.push_back(Event {
-                t: tc,
+                t: c.t,
                 y: ye,
-                guard: i,
+                guard: c.guard,
                 terminal: false,
             });
             self.stats.events += 1;
@@ -586,9 +672,14 @@ impl Core {
             .zip(&self.g_cur)
             .enumerate()
         {
-            let reported = k == ie || self.cands.iter().any(|&(i, _)| i == k);
-            *s = if reported {
-                -s_old
+            // A reported guard has just crossed: its sign is the opposite of its bracket's.
+            let reported = if k == ie {
+                sign_term
+            } else {
+                self.cands.iter().find(|c| c.guard == k).map(|c| c.sign)
+            };
+            *s = if let Some(sb) = reported {
+                -sb
             } else if g != 0.0 {
                 sgn(g)
             } else {
@@ -604,6 +695,29 @@ impl Core {
         self.stats.events += 1;
         Ok(())
     }
+}
+
+/// Marks a guard whose crossing in the current step is already bracketed (interior scan).
+const DONE: i8 = 2;
+
+/// A guard crossing in the step being checked: its bracket `[ta, tb]` (guard values `ga`,
+/// `gb`; `sign` is the guard's sign at `ta`), then its located time `t`.
+#[derive(Debug, Clone, Copy)]
+pub struct Cand {
+    /// Guard index.
+    pub guard: usize,
+    /// Located time (the right end of the bracket until located).
+    pub t: f64,
+    /// Left end of the bracket.
+    pub ta: f64,
+    /// Guard value at `ta`.
+    pub ga: f64,
+    /// Right end of the bracket.
+    pub tb: f64,
+    /// Guard value at `tb`.
+    pub gb: f64,
+    /// Sign of the guard at `ta` (nonzero).
+    pub sign: i8,
 }
 
 /// Method-specific part of a solver. Sealed: implemented only by this crate's methods.
