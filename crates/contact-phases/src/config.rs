@@ -164,6 +164,11 @@ pub struct SimOptions {
     pub atol: f64,
     /// Largest integrator step, s. Default 0.02 (bounds missed double crossings of guards).
     pub max_step: f64,
+    /// Interior points of each integrator step at which the guards are also checked, so that
+    /// a guard crossing zero and back within one step (a swing foot passing under the ground
+    /// and up again) is not missed (the integrators' `event_samples`). Default 0: signs at
+    /// step ends only, `max_step` bounding what can be missed. At most 1000.
+    pub event_samples: usize,
     /// Longest step of the walker, s; a step over it fails (`step-time`). Default 5.
     pub max_step_time: f64,
     /// Most events in one step; more fail (`too-many-events`). Default 200.
@@ -195,6 +200,7 @@ impl Default for SimOptions {
             rtol: 1e-10,
             atol: 1e-10,
             max_step: 0.02,
+            event_samples: 0,
             max_step_time: 5.0,
             max_events: 200,
             fall_angle: 1.0,
@@ -235,6 +241,13 @@ impl SimOptions {
                     "must be non-negative and finite",
                 ));
             }
+        }
+        if self.event_samples > 1000 {
+            return Err(PhaseError::invalid(
+                "sim.event_samples",
+                self.event_samples as f64,
+                "must be at most 1000",
+            ));
         }
         if self.max_events == 0 {
             return Err(PhaseError::invalid(

@@ -192,9 +192,6 @@ impl System for PhaseSystem<'_> {
     }
 
     fn eval_guards(&mut self, _t: f64, y: &[f64], g: &mut [f64]) {
-        let n = self.walker.dof();
-        let (q, rest) = y.split_at(n);
-        let qd = &rest[..n];
         if self.needs_forces {
             if let Err(e) = self.solve_at(y) {
                 self.error = Some(e);
@@ -202,9 +199,31 @@ impl System for PhaseSystem<'_> {
                 return;
             }
         }
+        self.fill_guards(y, g, true);
+    }
+
+    /// At interior samples: the position-level guards only (touchdowns, knee lock, arming,
+    /// ankle switch, falls), no KKT solve; the force and energy guards are unsampled.
+    fn eval_sampled_guards(&mut self, _t: f64, y: &[f64], g: &mut [f64]) {
+        self.fill_guards(y, g, false);
+    }
+}
+
+impl PhaseSystem<'_> {
+    /// The guard values at `y`; with `all == false` the unsampled ones (contact forces, from
+    /// the last KKT solve, and the kinetic energy) are skipped.
+    fn fill_guards(&self, y: &[f64], g: &mut [f64], all: bool) {
+        let n = self.walker.dof();
+        let (q, rest) = y.split_at(n);
+        let qd = &rest[..n];
         let c = *self.walker.coords();
         for (gi, kind) in g.iter_mut().zip(&self.kinds) {
             *gi = match *kind {
+                GuardKind::Release { .. } | GuardKind::KneeRelease { .. } | GuardKind::Stopped
+                    if !all =>
+                {
+                    continue
+                }
                 GuardKind::Release { row, .. } | GuardKind::KneeRelease { row } => {
                     self.ws.multipliers()[row]
                 }
@@ -459,7 +478,8 @@ impl Simulator {
             for &pt in contact_points(contact) {
                 if let Some(row) = set.row(&normal_row(pt, leg)) {
                     push(
-                        falling,
+                        // Forces need the KKT solve: checked at step ends only.
+                        falling.unsampled(),
                         GuardKind::Release {
                             leg,
                             point: pt,
@@ -514,7 +534,7 @@ impl Simulator {
             match h.knee {
                 KneeState::Stop => {
                     if let Some(row) = set.row("knee2.lock") {
-                        push(rising, GuardKind::KneeRelease { row });
+                        push(rising.unsampled(), GuardKind::KneeRelease { row });
                         needs_forces = true;
                     }
                 }
@@ -523,7 +543,7 @@ impl Simulator {
             }
         }
         if self.config.sim.stop_energy > 0.0 {
-            push(falling, GuardKind::Stopped);
+            push(falling.unsampled(), GuardKind::Stopped);
         }
         Ok(PhaseSystem {
             walker: w,
@@ -1210,6 +1230,7 @@ impl<'a> StepRun<'a> {
                 rtol: Tolerance::Scalar(o.rtol),
                 atol: Tolerance::Scalar(o.atol),
                 h_max: o.max_step,
+                event_samples: o.event_samples,
                 ..Dopri5Options::default()
             })
             .map(Solver::Dopri5),
@@ -1217,6 +1238,7 @@ impl<'a> StepRun<'a> {
                 rtol: Tolerance::Scalar(o.rtol),
                 atol: Tolerance::Scalar(o.atol),
                 h_max: o.max_step,
+                event_samples: o.event_samples,
                 ..Dop853Options::default()
             })
             .map(Solver::Dop853),

@@ -47,7 +47,8 @@
 //!   `sin theta2 - sin theta1 = 1e-6` rising;
 //! - once armed, foot-strike: the swing foot's height `l (cos theta1 - cos theta2)` through 0
 //!   from either side (the crossing at the arming instant itself does not count: the
-//!   integrator's restart rule);
+//!   integrator's restart rule); a crossing with the swing ankle no longer ahead (the swing
+//!   leg flew back) is scuffing: the foot is disarmed until its ankle is ahead again;
 //! - failures: a leg angle leaving `[-fall_angle, fall_angle]` (fall), `N` falling through 0
 //!   (running: no contact left), the kinetic energy falling below `stop_energy` (stopped), no
 //!   strike within `max_step_time` (step-time).
@@ -124,6 +125,8 @@ pub struct CompassOptions {
     pub atol: f64,
     /// Largest integrator step, s.
     pub max_step: f64,
+    /// Interior guard samples per integrator step (`sim.event_samples`).
+    pub event_samples: usize,
     /// Longest step, s.
     pub max_step_time: f64,
     /// Fall angle, rad.
@@ -166,24 +169,23 @@ const G_STRIKE: usize = 0;
 const G_RUNNING: usize = 5;
 const G_STOPPED: usize = 6;
 
-const GUARDS_UNARMED: [Guard; 7] = [
-    Guard::terminal(Direction::Rising),
-    Guard::terminal(Direction::Rising),
-    Guard::terminal(Direction::Falling),
-    Guard::terminal(Direction::Rising),
-    Guard::terminal(Direction::Falling),
-    Guard::terminal(Direction::Falling),
-    Guard::terminal(Direction::Falling),
-];
-const GUARDS_ARMED: [Guard; 7] = [
-    Guard::terminal(Direction::Either),
-    Guard::terminal(Direction::Rising),
-    Guard::terminal(Direction::Falling),
-    Guard::terminal(Direction::Rising),
-    Guard::terminal(Direction::Falling),
-    Guard::terminal(Direction::Falling),
-    Guard::terminal(Direction::Falling),
-];
+/// The guards before and after arming: strike (arming, then the foot's height), the four
+/// fall bounds, running and stopped. Running and stopped (which need the accelerations and the
+/// energy) are checked at step ends only; the others also at interior samples
+/// (`sim.event_samples`).
+const fn guard_table(strike: Direction) -> [Guard; 7] {
+    [
+        Guard::terminal(strike),
+        Guard::terminal(Direction::Rising),
+        Guard::terminal(Direction::Falling),
+        Guard::terminal(Direction::Rising),
+        Guard::terminal(Direction::Falling),
+        Guard::terminal(Direction::Falling).unsampled(),
+        Guard::terminal(Direction::Falling).unsampled(),
+    ]
+}
+const GUARDS_UNARMED: [Guard; 7] = guard_table(Direction::Rising);
+const GUARDS_ARMED: [Guard; 7] = guard_table(Direction::Either);
 
 struct Dynamics {
     p: CompassParams,
@@ -316,7 +318,13 @@ impl System for Dynamics {
         }
     }
 
-    fn eval_guards(&mut self, _t: f64, y: &[f64], g: &mut [f64]) {
+    fn eval_guards(&mut self, t: f64, y: &[f64], g: &mut [f64]) {
+        self.eval_sampled_guards(t, y, g);
+        g[G_RUNNING] = self.p.normal_force(y);
+        g[G_STOPPED] = self.p.kinetic_energy(y) - self.stop_energy;
+    }
+
+    fn eval_sampled_guards(&mut self, _t: f64, y: &[f64], g: &mut [f64]) {
         let l = self.p.leg_length;
         g[G_STRIKE] = if self.armed {
             l * (y[0].cos() - y[1].cos())
@@ -327,8 +335,6 @@ impl System for Dynamics {
         g[2] = y[0] + self.fall;
         g[3] = y[1] - self.fall;
         g[4] = y[1] + self.fall;
-        g[G_RUNNING] = self.p.normal_force(y);
-        g[G_STOPPED] = self.p.kinetic_energy(y) - self.stop_energy;
     }
 }
 
@@ -424,6 +430,7 @@ impl CompassGait {
             rtol: s.rtol,
             atol: s.atol,
             max_step: s.max_step,
+            event_samples: s.event_samples,
             max_step_time: s.max_step_time,
             fall_angle: s.fall_angle,
             stop_energy: s.stop_energy,
@@ -481,6 +488,7 @@ impl CompassGait {
                     rtol: o.rtol.into(),
                     atol: o.atol.into(),
                     h_max: o.max_step,
+                    event_samples: o.event_samples,
                     ..Dopri5Options::default()
                 });
                 self.run(solver.map_err(|e| numerical(0.0, e))?, z)
@@ -490,6 +498,7 @@ impl CompassGait {
                     rtol: o.rtol.into(),
                     atol: o.atol.into(),
                     h_max: o.max_step,
+                    event_samples: o.event_samples,
                     dense_output: false,
                     ..Dop853Options::default()
                 });
@@ -549,6 +558,15 @@ impl CompassGait {
                 G_STRIKE if !sys.armed => {
                     arming_time = event.t;
                     sys.armed = true;
+                    solver
+                        .reset(&mut sys, event.t, &event.y)
+                        .map_err(|e| numerical(event.t, e))?;
+                }
+                G_STRIKE if l * (y[1].sin() - y[0].sin()) < ARM_MARGIN * l => {
+                    // The general engine's scuff rule: a swing foot back at ground level
+                    // under or behind the stance foot (the swing leg flying back) is no
+                    // strike; the foot is disarmed until its ankle is ahead again.
+                    sys.armed = false;
                     solver
                         .reset(&mut sys, event.t, &event.y)
                         .map_err(|e| numerical(event.t, e))?;

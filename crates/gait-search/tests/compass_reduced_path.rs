@@ -5,6 +5,7 @@
 //! point and its multipliers must agree to the integrators' accuracy.
 
 use contact_phases::WalkerConfig;
+use gait_search::basin::{compute_basin, BasinSpec};
 use gait_search::{
     find_fixed_point, CompassError, CompassGait, MapFailure, NewtonOptions, StepMap, WalkerMap,
     WalkerMapOptions,
@@ -77,6 +78,42 @@ fn same_fixed_point_and_multipliers_as_the_general_engine() {
         assert!((x.re - y.re).hypot(x.im - y.im) < 1e-6, "{fa:?} {fb:?}");
     }
     assert_eq!(fast.names(), general.names());
+}
+
+/// The `biped basin` default slice (theta1 +/- 0.05, dtheta1 +/- 0.5 around z*, 21 x 21, 15
+/// steps) at the basin tolerance 1e-9, through both paths: every point has the same fate
+/// (outcome, failure kind and step count). Its far corners hold swing legs that fly back or
+/// whose foot comes down and passes under the ground again within one 0.1 s integrator step:
+/// the preset's `event_samples = 3` sees those, and both paths treat a return to ground level
+/// behind the stance foot as scuffing. With `event_samples = 0` the general engine misses 9
+/// such events on this grid.
+#[test]
+fn basin_slices_agree_point_by_point() {
+    let (fast, general) = pair(1e-9);
+    let newton = NewtonOptions::default();
+    let zs = find_fixed_point(&general, general.start(), &newton)
+        .unwrap()
+        .z;
+    let spec = BasinSpec {
+        axes: [0, 2],
+        lo: [zs[0] - 0.05, zs[2] - 0.5],
+        hi: [zs[0] + 0.05, zs[2] + 0.5],
+        n: [21, 21],
+        max_steps: 15,
+        tol: 1e-4,
+    };
+    let a = compute_basin(&fast, &zs, &spec, None, &|_| {}).unwrap();
+    let b = compute_basin(&general, &zs, &spec, None, &|_| {}).unwrap();
+    let differ: Vec<_> = a
+        .cells
+        .iter()
+        .zip(&b.cells)
+        .filter(|(x, y)| x.outcome != y.outcome)
+        .map(|(x, y)| (x.i, x.j, x.outcome.clone(), y.outcome.clone()))
+        .collect();
+    println!("tally {:?}; differ {differ:?}", b.tally());
+    assert!(differ.is_empty(), "{differ:?}");
+    assert!(b.converged_fraction() > 0.1, "some of the slice converges");
 }
 
 #[test]
