@@ -727,6 +727,8 @@ fn report(
             w
         } else if paper_has_fh {
             "differs: impossible in this model. Its sequence has a heel-strike F followed by H, and a heel-strike with the trailing foot flat always releases the trailing heel: with MODEL.md's rigid arriving ankle the loop ground - trailing ankle - hip - arriving heel is a rigid triangle (8 constraint rows on 8 coordinates), and with a spring ankle the arriving heel bounces off (test `heel_strike_on_a_flat_trailing_foot`). No torque schedule or mass changes this".to_string()
+        } else if contact_phases::record::GAITS[i].contains("I L") {
+            "differs: not found. Its foot-strike L must keep the trailing toe for the push-off A that follows; in this model L keeps it only while the trailing foot is within about 0.4 rad of flat (0.42 rad at a step of 0.4 l, 0.37 rad at 0.8 l), whatever the pre-impact velocity (test `foot_strike_on_a_trailing_toe`), and the gaits found have their trailing foot at 0.33 rad already at the heel-strike G, turning at 2.4 rad/s: L, when it comes before the toe-off, releases the toe (the `gait4` preset says what was tried)".to_string()
         } else if same_gait {
             format!(
                 "differs: a stable gait {} exists, but at K = ({:.2}, {:.2}), not at the paper's stiffness (see the preset description)",
