@@ -930,18 +930,12 @@ impl<'a> StepRun<'a> {
         let mut h = pre;
         h.contact[i] = touch(old, pt, [at[0], 0.0], heel);
         let knees = w.coords().theta2s.is_some();
-        if leg == Leg::Two && from_air && knees {
-            match h.knee {
-                KneeState::Free => {
-                    self.fail(
-                        FailureKind::ShankRelease,
-                        format!("{} struck with the swing knee flexed", point_name(leg, pt)),
-                    );
-                    return Ok(false);
-                }
-                KneeState::Stop => h.knee = KneeState::Latched,
-                KneeState::Latched => {}
-            }
+        // A touchdown with the swing knee flexed is a shank release (a failure) only if it is
+        // an impact: the impulse rule may release the new contact again (a foot grazing the
+        // ground), which is no impact at all (MODEL.md 6), whatever the knee does.
+        let knee_free = leg == Leg::Two && from_air && knees && h.knee == KneeState::Free;
+        if leg == Leg::Two && from_air && knees && h.knee == KneeState::Stop {
+            h.knee = KneeState::Latched;
         }
         let other_flat = matches!(h.contact[1 - i], FootContact::Flat { .. });
         let lock = match self.sim.config.sim.arrival_ankle {
@@ -966,6 +960,13 @@ impl<'a> StepRun<'a> {
             });
             return Ok(false);
         };
+        if knee_free {
+            self.fail(
+                FailureKind::ShankRelease,
+                format!("{} struck with the swing knee flexed", point_name(leg, pt)),
+            );
+            return Ok(false);
+        }
         let foot_strike = leg == Leg::Two
             && matches!(
                 out.hybrid.contact[1],
