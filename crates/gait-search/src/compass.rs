@@ -433,7 +433,8 @@ impl CompassGait {
             event_samples: s.event_samples,
             max_step_time: s.max_step_time,
             fall_angle: s.fall_angle,
-            stop_energy: s.stop_energy,
+            // `sim.stop_energy` is a fraction of `M g l` (the general engine's energy scale).
+            stop_energy: s.stop_energy * w.total_point_mass() * w.gravity * w.leg_length,
         };
         let start = match config.start.z.as_slice() {
             [a, b, c, d] => [*a, *b, *c, *d],

@@ -157,3 +157,15 @@ fn other_walkers_are_refused_by_field() {
         .unwrap_err();
     assert!(e.to_string().starts_with("sim.rtol"), "{e}");
 }
+
+#[test]
+fn the_stop_threshold_is_the_general_engines() {
+    // `sim.stop_energy` is a fraction of M g l in the general engine; the reduced path holds it
+    // in joules.
+    let cfg = WalkerConfig::preset("compass-gait").unwrap();
+    let fast = CompassGait::from_config(&cfg).unwrap();
+    let w = &cfg.walker;
+    let scale = w.total_point_mass() * w.gravity * w.leg_length;
+    assert!(scale > 1.0, "{scale}");
+    assert_eq!(fast.options().stop_energy, cfg.sim.stop_energy * scale);
+}
