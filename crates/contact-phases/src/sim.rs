@@ -211,19 +211,17 @@ impl System for PhaseSystem<'_> {
 
 impl PhaseSystem<'_> {
     /// The guard values at `y`; with `all == false` the unsampled ones (contact forces, from
-    /// the last KKT solve, and the kinetic energy) are skipped.
+    /// the last KKT solve, and the kinetic energy: see `phase_system`) are skipped.
     fn fill_guards(&self, y: &[f64], g: &mut [f64], all: bool) {
         let n = self.walker.dof();
         let (q, rest) = y.split_at(n);
         let qd = &rest[..n];
         let c = *self.walker.coords();
-        for (gi, kind) in g.iter_mut().zip(&self.kinds) {
+        for ((gi, kind), spec) in g.iter_mut().zip(&self.kinds).zip(&self.guards) {
+            if !(all || spec.sampled) {
+                continue;
+            }
             *gi = match *kind {
-                GuardKind::Release { .. } | GuardKind::KneeRelease { .. } | GuardKind::Stopped
-                    if !all =>
-                {
-                    continue
-                }
                 GuardKind::Release { row, .. } | GuardKind::KneeRelease { row } => {
                     self.ws.multipliers()[row]
                 }
@@ -933,8 +931,9 @@ impl<'a> StepRun<'a> {
         // A touchdown with the swing knee flexed is a shank release (a failure) only if it is
         // an impact: the impulse rule may release the new contact again (a foot grazing the
         // ground), which is no impact at all (MODEL.md 6), whatever the knee does.
-        let knee_free = leg == Leg::Two && from_air && knees && h.knee == KneeState::Free;
-        if leg == Leg::Two && from_air && knees && h.knee == KneeState::Stop {
+        let swing_arrives = leg == Leg::Two && from_air && knees;
+        let knee_free = swing_arrives && h.knee == KneeState::Free;
+        if swing_arrives && h.knee == KneeState::Stop {
             h.knee = KneeState::Latched;
         }
         let other_flat = matches!(h.contact[1 - i], FootContact::Flat { .. });
