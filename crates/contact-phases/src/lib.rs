@@ -49,4 +49,4 @@ pub use record::{
     StepRecord, GAITS,
 };
 pub use section::{section_from_state, section_names, state_from_section, FullState};
-pub use sim::{Simulation, Simulator};
+pub use sim::{Simulation, Simulator, ARM_MARGIN};

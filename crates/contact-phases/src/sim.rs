@@ -50,7 +50,7 @@ use crate::section::{section_from_state, state_from_section, FullState};
 /// (`theta2 = theta1`); without a margin, rounding and the constraint projection decide on
 /// which side of the ground the armed foot starts, and a spurious "emerging" strike with both
 /// feet on the same point can follow. 1e-6 l is physically nothing and clear of the noise.
-const ARM_MARGIN: f64 = 1e-6;
+pub const ARM_MARGIN: f64 = 1e-6;
 
 /// Number of work integrals appended to `(q, qdot)`.
 const NW: usize = 5;

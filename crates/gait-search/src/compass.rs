@@ -64,17 +64,18 @@
 //! foot must leave the ground; otherwise the step is outside this reduced path and fails with
 //! [`FailureKind::Numerical`] saying so (use [`crate::WalkerMap`] there).
 
-use contact_phases::FailureKind;
-use contact_phases::{Arming, Method, TouchdownRule, WalkerConfig};
+use contact_phases::{Arming, FailureKind, Method, TouchdownRule, WalkerConfig, ARM_MARGIN};
 use integrators::{
     Direction, Dop853, Dop853Options, Dopri5, Dopri5Options, Guard, StopReason, System,
 };
 
 use crate::map::{check_section, numerical, MapFailure, MapStep, StepMap};
 
-/// The arming margin of the general engine (`contact_phases::sim`): the swing ankle must be
-/// `1e-6 l` ahead of the stance ankle.
-const ARM_MARGIN: f64 = 1e-6;
+/// How far the swing ankle is ahead of the stance ankle, `l (sin theta2 - sin theta1)`, less
+/// the general engine's arming margin ([`ARM_MARGIN`] `l`): armed once this is `>= 0`.
+fn ahead(l: f64, y: &[f64]) -> f64 {
+    l * (y[1].sin() - y[0].sin()) - ARM_MARGIN * l
+}
 
 /// Why a configuration has no reduced compass-gait path.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -329,7 +330,7 @@ impl System for Dynamics {
         g[G_STRIKE] = if self.armed {
             l * (y[0].cos() - y[1].cos())
         } else {
-            l * (y[1].sin() - y[0].sin()) - ARM_MARGIN * l
+            ahead(l, y)
         };
         g[1] = y[0] - self.fall;
         g[2] = y[0] + self.fall;
@@ -519,7 +520,7 @@ impl CompassGait {
             p: self.p,
             fall: self.opts.fall_angle,
             stop_energy: self.opts.stop_energy,
-            armed: l * (z[1].sin() - z[0].sin()) >= ARM_MARGIN * l,
+            armed: ahead(l, z) >= 0.0,
         };
         let t_end = self.opts.max_step_time;
         let fail = |kind, t, detail: String| Err(MapFailure::StepFailed { kind, t, detail });
@@ -563,7 +564,7 @@ impl CompassGait {
                         .reset(&mut sys, event.t, &event.y)
                         .map_err(|e| numerical(event.t, e))?;
                 }
-                G_STRIKE if l * (y[1].sin() - y[0].sin()) < ARM_MARGIN * l => {
+                G_STRIKE if ahead(l, y) < 0.0 => {
                     // The general engine's scuff rule: a swing foot back at ground level
                     // under or behind the stance foot (the swing leg flying back) is no
                     // strike; the foot is disarmed until its ankle is ahead again.
