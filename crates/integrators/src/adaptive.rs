@@ -2,8 +2,8 @@
 //! [`Dop853`](crate::Dop853)): tolerances, option validation, Hairer's PI step-size controller
 //! and his initial step-size selection `HINIT`.
 
-use crate::events::{check_tol, EventTol};
-use crate::sealed::Core;
+use crate::events::{check_tol, EventOptions};
+use crate::state::Core;
 use crate::{Error, System};
 
 /// A tolerance: one value for all components, or one per component.
@@ -74,15 +74,12 @@ pub(crate) struct Common<'a> {
     pub fac_max: f64,
     pub beta: f64,
     pub fixed_step: Option<f64>,
-    pub event_tol_rel: f64,
-    pub event_tol_abs: f64,
-    pub event_restart_factor: f64,
-    pub event_samples: usize,
+    pub events: EventOptions,
 }
 
 impl Common<'_> {
     /// Validates every option; returns the event tolerances.
-    pub(crate) fn validate(&self) -> Result<EventTol, Error> {
+    pub(crate) fn validate(&self) -> Result<EventOptions, Error> {
         self.rtol.validate("rtol")?;
         self.atol.validate("atol")?;
         if let (Tolerance::Scalar(r), Tolerance::Scalar(a)) = (self.rtol, self.atol) {
@@ -124,12 +121,8 @@ impl Common<'_> {
         if !(self.beta >= 0.0 && self.beta <= 0.2) {
             return Err(bad("beta", self.beta, "must be in [0, 0.2]"));
         }
-        EventTol::new(
-            self.event_tol_rel,
-            self.event_tol_abs,
-            self.event_restart_factor,
-            self.event_samples,
-        )
+        self.events.validate()?;
+        Ok(self.events)
     }
 }
 

@@ -1,8 +1,9 @@
 //! The adaptive Dormand–Prince 8(5,3) method (Hairer's `DOP853`) with 7th-order dense output.
 
 use crate::adaptive::{decide, Common, Controller, Scales, Tolerance, Trial};
-use crate::events::EventTol;
-use crate::sealed::{all_finite, Core, DenseKind, Method};
+use crate::dense::DenseKind;
+use crate::events::EventOptions;
+use crate::state::{all_finite, Core, Scheme};
 use crate::tableau::{
     DP8_A10, DP8_A11, DP8_A12, DP8_A2, DP8_A3, DP8_A4, DP8_A5, DP8_A6, DP8_A7, DP8_A8, DP8_A9,
     DP8_B, DP8_BHH, DP8_C, DP8_ER,
@@ -24,8 +25,9 @@ use crate::{Error, System};
 /// on any other step fails with [`Error::DenseNotPrepared`]. With `dense_output: true` every
 /// accepted step prepares its interpolant (like Hairer's `IOUT = 2`).
 ///
-/// **Missed crossings**: guards are compared only at step ends; bound the step with `h_max`
-/// where a guard may change sign twice within one step.
+/// **Missed crossings**: by default guards are compared at step ends only; where a guard may
+/// change sign twice within one step, set [`EventOptions::samples`] or bound the step with
+/// `h_max` (as for [`Dopri5Options`](crate::Dopri5Options)).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Dop853Options {
     /// Relative tolerance (default `1e-6`, as for [`Dopri5Options`](crate::Dopri5Options)).
@@ -55,21 +57,8 @@ pub struct Dop853Options {
     /// Whether every accepted step prepares its dense output (default `false`: only when
     /// needed, see above).
     pub dense_output: bool,
-    /// Relative event time tolerance (default `1e-13`).
-    pub event_tol_rel: f64,
-    /// Absolute event time tolerance (default `1e-13`); the tolerance at `t` is
-    /// `max(event_tol_abs, event_tol_rel * |t|)`.
-    pub event_tol_abs: f64,
-    /// Length of the restart window in units of the event time tolerance (default `100`).
-    pub event_restart_factor: f64,
-    /// Interior points of each accepted step at which the guards are also evaluated, on the
-    /// step's dense output (default `0`: guard signs are compared at the step ends only, as
-    /// in Hairer's codes). With `k > 0` a guard that crosses zero and comes back within one
-    /// step (two crossings, equal signs at both ends) is still located, provided the samples
-    /// split the step finely enough to see it; the first admitted crossing of each guard in
-    /// the step is the one located. Costs `k` guard evaluations per step (and, for DOP853
-    /// without `dense_output`, the three extra stages of the interpolant). At most 1000.
-    pub event_samples: usize,
+    /// Event location: time tolerances, restart window, interior guard samples.
+    pub events: EventOptions,
 }
 
 impl Default for Dop853Options {
@@ -87,10 +76,7 @@ impl Default for Dop853Options {
             beta: 0.0,
             fixed_step: None,
             dense_output: false,
-            event_tol_rel: EventTol::DEFAULT.rel,
-            event_tol_abs: EventTol::DEFAULT.abs,
-            event_restart_factor: EventTol::DEFAULT.restart_factor,
-            event_samples: EventTol::DEFAULT.samples,
+            events: EventOptions::default(),
         }
     }
 }
@@ -151,10 +137,7 @@ impl Dop853 {
             fac_max: opts.fac_max,
             beta: opts.beta,
             fixed_step: opts.fixed_step,
-            event_tol_rel: opts.event_tol_rel,
-            event_tol_abs: opts.event_tol_abs,
-            event_restart_factor: opts.event_restart_factor,
-            event_samples: opts.event_samples,
+            events: opts.events,
         }
         .validate()?;
         // DOP853: expo1 = 1/8 - 0.2 beta.
@@ -205,7 +188,7 @@ fn scaled(e: f64, sk: f64) -> f64 {
     }
 }
 
-impl Method for Dop853 {
+impl Scheme for Dop853 {
     fn core(&self) -> &Core {
         &self.core
     }

@@ -1,8 +1,9 @@
 //! The adaptive Dormand–Prince 5(4) method with dense output.
 
 use crate::adaptive::{decide, Common, Controller, Scales, Tolerance, Trial};
-use crate::events::EventTol;
-use crate::sealed::{all_finite, Core, DenseKind, Method};
+use crate::dense::DenseKind;
+use crate::events::EventOptions;
+use crate::state::{all_finite, Core, Scheme};
 use crate::tableau::{DP5_A2, DP5_A3, DP5_A4, DP5_A5, DP5_A6, DP5_B, DP5_C, DP5_E};
 use crate::{Error, System};
 
@@ -13,9 +14,11 @@ use crate::{Error, System};
 /// relative `1e-9`); `rtol`, `atol`, `h_init`, `h_min`, `h_max` and the controller constants are
 /// then unused. This is how the convergence order of the 5th-order formula is measured.
 ///
-/// **Missed crossings**: guards are compared only at step ends, so a guard that changes sign
-/// twice within one step is not seen. Bound the step with `h_max` (e.g. below half the
-/// shortest expected time between zeros of a guard) where this matters.
+/// **Missed crossings**: by default guards are compared at step ends only, so a guard that
+/// changes sign twice within one step is not seen. Where this matters, set
+/// [`EventOptions::samples`] (guards also checked at interior points of each step, on its dense
+/// output) or bound the step with `h_max` (e.g. below half the shortest expected time between
+/// zeros of a guard).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Dopri5Options {
     /// Relative tolerance (default `1e-6`).
@@ -42,21 +45,8 @@ pub struct Dopri5Options {
     pub beta: f64,
     /// Fixed step size (disables adaptivity), default `None`.
     pub fixed_step: Option<f64>,
-    /// Relative event time tolerance (default `1e-13`).
-    pub event_tol_rel: f64,
-    /// Absolute event time tolerance (default `1e-13`); the tolerance at `t` is
-    /// `max(event_tol_abs, event_tol_rel * |t|)`, i.e. `1e-13 * max(1, |t|)` by default.
-    pub event_tol_abs: f64,
-    /// Length of the restart window in units of the event time tolerance (default `100`).
-    pub event_restart_factor: f64,
-    /// Interior points of each accepted step at which the guards are also evaluated, on the
-    /// step's dense output (default `0`: guard signs are compared at the step ends only, as
-    /// in Hairer's codes). With `k > 0` a guard that crosses zero and comes back within one
-    /// step (two crossings, equal signs at both ends) is still located, provided the samples
-    /// split the step finely enough to see it; the first admitted crossing of each guard in
-    /// the step is the one located. Costs `k` guard evaluations per step (and, for DOP853
-    /// without `dense_output`, the three extra stages of the interpolant). At most 1000.
-    pub event_samples: usize,
+    /// Event location: time tolerances, restart window, interior guard samples.
+    pub events: EventOptions,
 }
 
 impl Default for Dopri5Options {
@@ -73,10 +63,7 @@ impl Default for Dopri5Options {
             fac_max: 10.0,
             beta: 0.04,
             fixed_step: None,
-            event_tol_rel: EventTol::DEFAULT.rel,
-            event_tol_abs: EventTol::DEFAULT.abs,
-            event_restart_factor: EventTol::DEFAULT.restart_factor,
-            event_samples: EventTol::DEFAULT.samples,
+            events: EventOptions::default(),
         }
     }
 }
@@ -121,10 +108,7 @@ impl Dopri5 {
             fac_max: opts.fac_max,
             beta: opts.beta,
             fixed_step: opts.fixed_step,
-            event_tol_rel: opts.event_tol_rel,
-            event_tol_abs: opts.event_tol_abs,
-            event_restart_factor: opts.event_restart_factor,
-            event_samples: opts.event_samples,
+            events: opts.events,
         }
         .validate()?;
         // DOPRI5: expo1 = 1/5 - 0.75 beta.
@@ -163,7 +147,7 @@ impl Dopri5 {
     }
 }
 
-impl Method for Dopri5 {
+impl Scheme for Dopri5 {
     fn core(&self) -> &Core {
         &self.core
     }

@@ -1,70 +1,78 @@
 //! Event tolerances and the bracketing root finder used to locate guard crossings.
 
-use crate::Error;
+use crate::state::{check_guards, Core};
+use crate::{Error, Event, System};
 
 /// Upper bound on root-finder iterations. With the bisection safeguard the bracket at least
 /// halves every two iterations, so 300 iterations shrink any bracket by `2^-150`, far below the
 /// resolution of `f64`; the cap only guarantees termination for pathological guards.
 const MAX_ITER: usize = 300;
 
-/// Event time tolerances, shared by all methods.
+/// Event options, shared by every method ([`Rk4Options::events`](crate::Rk4Options::events),
+/// [`Dopri5Options::events`](crate::Dopri5Options::events),
+/// [`Dop853Options::events`](crate::Dop853Options::events), [`SolverOptions::events`](crate::SolverOptions::events)):
+/// how precisely a guard crossing is located, the restart window, and interior guard samples
+/// (crate docs, "Event semantics" and "Restarts").
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct EventTol {
-    /// Relative time tolerance.
-    pub rel: f64,
-    /// Absolute time tolerance.
-    pub abs: f64,
-    /// Restart window in units of the time tolerance.
+pub struct EventOptions {
+    /// Relative event time tolerance (default `1e-13`).
+    pub tol_rel: f64,
+    /// Absolute event time tolerance (default `1e-13`); the tolerance at `t` is
+    /// `max(tol_abs, tol_rel * |t|)`, i.e. `1e-13 * max(1, |t|)` by default.
+    pub tol_abs: f64,
+    /// Length of the restart window in units of the event time tolerance (default `100`).
     pub restart_factor: f64,
-    /// Interior points of each accepted step at which the guards are also evaluated.
+    /// Interior points of each accepted step at which the guards are also evaluated, on the
+    /// step's dense output (default `0`: guard signs are compared at the step ends only, as
+    /// in Hairer's codes). With `k > 0` a guard that crosses zero and comes back within one
+    /// step (two crossings, equal signs at both ends) is still located, provided the samples
+    /// split the step finely enough to see it; the first admitted crossing of each guard in
+    /// the step is the one located. Costs `k` guard evaluations per step (and, for DOP853
+    /// without `dense_output`, the three extra stages of the interpolant). At most 1000.
     pub samples: usize,
 }
 
-impl EventTol {
-    pub(crate) const DEFAULT: EventTol = EventTol {
-        rel: 1e-13,
-        abs: 1e-13,
-        restart_factor: 100.0,
-        samples: 0,
-    };
+impl Default for EventOptions {
+    fn default() -> Self {
+        Self {
+            tol_rel: 1e-13,
+            tol_abs: 1e-13,
+            restart_factor: 100.0,
+            samples: 0,
+        }
+    }
+}
 
-    /// Largest accepted `event_samples`.
-    pub(crate) const MAX_SAMPLES: usize = 1000;
+impl EventOptions {
+    /// Largest accepted [`EventOptions::samples`].
+    pub const MAX_SAMPLES: usize = 1000;
 
-    /// Validated tolerances.
-    pub(crate) fn new(
-        rel: f64,
-        abs: f64,
-        restart_factor: f64,
-        samples: usize,
-    ) -> Result<Self, Error> {
-        check_tol("event_tol_rel", rel)?;
-        check_tol("event_tol_abs", abs)?;
-        if !(restart_factor.is_finite() && restart_factor >= 0.0) {
+    /// Checks every field: tolerances finite and `>= 0`, the restart factor finite and
+    /// `>= 0`, at most [`EventOptions::MAX_SAMPLES`] samples. The error names the option
+    /// (`event_tol_rel`, `event_tol_abs`, `event_restart_factor`, `event_samples`).
+    pub fn validate(&self) -> Result<(), Error> {
+        check_tol("event_tol_rel", self.tol_rel)?;
+        check_tol("event_tol_abs", self.tol_abs)?;
+        if !(self.restart_factor.is_finite() && self.restart_factor >= 0.0) {
             return Err(Error::InvalidOption {
                 name: "event_restart_factor",
-                value: restart_factor,
+                value: self.restart_factor,
                 reason: "must be finite and >= 0",
             });
         }
-        if samples > Self::MAX_SAMPLES {
+        if self.samples > Self::MAX_SAMPLES {
             return Err(Error::InvalidOption {
                 name: "event_samples",
-                value: samples as f64,
+                value: self.samples as f64,
                 reason: "must be <= 1000",
             });
         }
-        Ok(Self {
-            rel,
-            abs,
-            restart_factor,
-            samples,
-        })
+        Ok(())
     }
 
-    /// Time tolerance at `t`: `max(abs, rel * |t|)` (defaults: `1e-13 * max(1, |t|)`).
+    /// Time tolerance at `t`: `max(tol_abs, tol_rel * |t|)` (defaults: `1e-13 * max(1, |t|)`).
     pub(crate) fn tol(&self, t: f64) -> f64 {
-        self.abs.max(self.rel * t.abs())
+        self.tol_abs.max(self.tol_rel * t.abs())
     }
 
     /// Length of the restart window after `init`/`reset` at `t`.
@@ -178,6 +186,270 @@ where
         bisect = !bisect && (b - a) > 0.5 * width;
     }
     Ok(b)
+}
+
+impl Core {
+    /// Checks the guards over the last accepted step `[t_prev, t]`, queues the events found
+    /// and, for a terminal one, moves the state to it.
+    pub fn detect_events<S: System + ?Sized>(&mut self, sys: &mut S) -> Result<(), Error> {
+        let m = self.guards.len();
+        if m == 0 {
+            return Ok(());
+        }
+        let t0 = self.t_prev;
+        let t1 = self.t;
+        sys.eval_guards(t1, &self.y, &mut self.g_new);
+        self.stats.guard_evals += 1;
+        check_guards(&self.g_new, t1)?;
+
+        // Left end of the bracket: the step start, or the end of the restart window.
+        let tl = if t0 >= self.restart_until {
+            self.g_left.copy_from_slice(&self.g_cur);
+            t0
+        } else if self.restart_until < t1 {
+            let tp = self.restart_until;
+            self.complete_dense(sys)?;
+            self.dense.eval(tp, &self.y, &self.f, &mut self.y_tmp);
+            sys.eval_guards(tp, &self.y_tmp, &mut self.g_left);
+            self.stats.guard_evals += 1;
+            check_guards(&self.g_left, tp)?;
+            for (s, &g) in self.sign.iter_mut().zip(&self.g_left) {
+                *s = sgn(g);
+            }
+            tp
+        } else {
+            // The whole step lies inside the restart window: no events, signs from t1.
+            for (s, &g) in self.sign.iter_mut().zip(&self.g_new) {
+                *s = sgn(g);
+            }
+            std::mem::swap(&mut self.g_cur, &mut self.g_new);
+            return Ok(());
+        };
+
+        self.sign_old.copy_from_slice(&self.sign);
+        self.cands.clear();
+        for (i, ((guard, s), &g1)) in self
+            .guards
+            .iter()
+            .zip(self.sign.iter_mut())
+            .zip(&self.g_new)
+            .enumerate()
+        {
+            let s0 = *s;
+            if s0 == 0 {
+                // Pending since a restart: the first nonzero value sets the sign.
+                *s = sgn(g1);
+                continue;
+            }
+            let crossed = if s0 > 0 { g1 <= 0.0 } else { g1 >= 0.0 };
+            if !crossed {
+                continue;
+            }
+            *s = if g1 == 0.0 { -s0 } else { sgn(g1) };
+            if guard.direction.admits(s0 < 0) {
+                self.cands.push(Cand {
+                    guard: i,
+                    t: t1,
+                    ta: tl,
+                    ga: self.g_left.get(i).copied().unwrap_or(0.0),
+                    tb: t1,
+                    gb: g1,
+                    sign: s0,
+                });
+            }
+        }
+        if self.ev.samples > 0 {
+            // Interior samples: the first admitted crossing of each sampled guard, in its
+            // sub-bracket (unsampled guards keep their step-end bracket).
+            let guards = &self.guards;
+            self.cands
+                .retain(|c| guards.get(c.guard).is_some_and(|g| !g.sampled));
+            self.complete_dense(sys)?;
+            self.scan_sign.copy_from_slice(&self.sign_old);
+            for (s, g) in self.scan_sign.iter_mut().zip(&self.guards) {
+                if !g.sampled {
+                    *s = DONE;
+                }
+            }
+            self.g_sa.copy_from_slice(&self.g_left);
+            let k = self.ev.samples;
+            let mut ta = tl;
+            for j in 1..=k + 1 {
+                let tb = if j == k + 1 {
+                    self.g_sb.copy_from_slice(&self.g_new);
+                    t1
+                } else {
+                    let tj = tl + (t1 - tl) * (j as f64 / (k + 1) as f64);
+                    self.dense.eval(tj, &self.y, &self.f, &mut self.y_tmp);
+                    self.g_sb.fill(0.0);
+                    sys.eval_sampled_guards(tj, &self.y_tmp, &mut self.g_sb);
+                    self.stats.guard_evals += 1;
+                    check_guards(&self.g_sb, tj)?;
+                    tj
+                };
+                for (i, (guard, s)) in self
+                    .guards
+                    .iter()
+                    .zip(self.scan_sign.iter_mut())
+                    .enumerate()
+                {
+                    let (s0, gb) = (*s, self.g_sb.get(i).copied().unwrap_or(0.0));
+                    if s0 == DONE {
+                        continue;
+                    }
+                    if s0 == 0 {
+                        *s = sgn(gb);
+                        continue;
+                    }
+                    if !(if s0 > 0 { gb <= 0.0 } else { gb >= 0.0 }) {
+                        continue;
+                    }
+                    if guard.direction.admits(s0 < 0) {
+                        self.cands.push(Cand {
+                            guard: i,
+                            t: tb,
+                            ta,
+                            ga: self.g_sa.get(i).copied().unwrap_or(0.0),
+                            tb,
+                            gb,
+                            sign: s0,
+                        });
+                        *s = DONE; // one crossing per guard and step
+                    } else {
+                        *s = if gb == 0.0 { -s0 } else { sgn(gb) };
+                    }
+                }
+                std::mem::swap(&mut self.g_sa, &mut self.g_sb);
+                ta = tb;
+            }
+        }
+        if self.cands.is_empty() {
+            std::mem::swap(&mut self.g_cur, &mut self.g_new);
+            return Ok(());
+        }
+
+        // Crossings to locate: the interpolant is needed from here on.
+        self.complete_dense(sys)?;
+        let tol = self.ev.tol(t1);
+        for c in self.cands.iter_mut() {
+            let i = c.guard;
+            let s = f64::from(c.sign);
+            let (dense, y, f, y_tmp, g_tmp, stats) = (
+                &self.dense,
+                &self.y,
+                &self.f,
+                &mut self.y_tmp,
+                &mut self.g_tmp,
+                &mut self.stats,
+            );
+            c.t = find_crossing(c.ta, s * c.ga, c.tb, s * c.gb, tol, |t| {
+                dense.eval(t, y, f, y_tmp);
+                sys.eval_guards(t, y_tmp, g_tmp);
+                stats.guard_evals += 1;
+                match g_tmp.get(i) {
+                    Some(&g) if g.is_finite() => Ok(s * g),
+                    _ => Err(Error::NonFiniteGuard { t, guard: i }),
+                }
+            })?;
+        }
+
+        // Earliest terminal crossing; ties within `tol` go to the lowest index.
+        let mut term: Option<(usize, f64)> = None;
+        for c in &self.cands {
+            let terminal = self.guards.get(c.guard).is_some_and(|g| g.terminal);
+            if terminal && term.is_none_or(|(_, tb)| c.t < tb - tol) {
+                term = Some((c.guard, c.t));
+            }
+        }
+        // Non-terminal crossings up to the terminal one (within `tol`), in (time, index) order.
+        let limit = term.map_or(f64::INFINITY, |(_, tt)| tt + tol);
+        let guards = &self.guards;
+        let sign_term =
+            term.and_then(|(ie, _)| self.cands.iter().find(|c| c.guard == ie).map(|c| c.sign));
+        self.cands
+            .retain(|c| !guards.get(c.guard).is_some_and(|g| g.terminal) && c.t <= limit);
+        self.cands
+            .sort_unstable_by(|a, b| a.t.total_cmp(&b.t).then(a.guard.cmp(&b.guard)));
+        for c in &self.cands {
+            let mut ye = vec![0.0; self.n];
+            self.dense.eval(c.t, &self.y, &self.f, &mut ye);
+            self.pending.push_back(Event {
+                t: c.t,
+                y: ye,
+                guard: c.guard,
+                terminal: false,
+            });
+            self.stats.events += 1;
+        }
+
+        let Some((ie, te)) = term else {
+            std::mem::swap(&mut self.g_cur, &mut self.g_new);
+            return Ok(());
+        };
+        // Terminal: move the state to the event.
+        let mut ye = vec![0.0; self.n];
+        self.dense.eval(te, &self.y, &self.f, &mut ye);
+        self.dense.detach(&self.y, &self.f);
+        self.y.copy_from_slice(&ye);
+        self.t = te;
+        self.dense.t1 = te;
+        self.f_valid = false;
+        sys.eval_guards(te, &self.y, &mut self.g_cur);
+        self.stats.guard_evals += 1;
+        check_guards(&self.g_cur, te)?;
+        for (k, ((s, &s_old), &g)) in self
+            .sign
+            .iter_mut()
+            .zip(&self.sign_old)
+            .zip(&self.g_cur)
+            .enumerate()
+        {
+            // A reported guard has just crossed: its sign is the opposite of its bracket's.
+            let reported = if k == ie {
+                sign_term
+            } else {
+                self.cands.iter().find(|c| c.guard == k).map(|c| c.sign)
+            };
+            *s = if let Some(sb) = reported {
+                -sb
+            } else if g != 0.0 {
+                sgn(g)
+            } else {
+                s_old
+            };
+        }
+        self.pending.push_back(Event {
+            t: te,
+            y: ye,
+            guard: ie,
+            terminal: true,
+        });
+        self.stats.events += 1;
+        Ok(())
+    }
+}
+
+/// Marks a guard whose crossing in the current step is already bracketed (interior scan).
+const DONE: i8 = 2;
+
+/// A guard crossing in the step being checked: its bracket `[ta, tb]` (guard values `ga`,
+/// `gb`; `sign` is the guard's sign at `ta`), then its located time `t`.
+#[derive(Debug, Clone, Copy)]
+pub struct Cand {
+    /// Guard index.
+    pub guard: usize,
+    /// Located time (the right end of the bracket until located).
+    pub t: f64,
+    /// Left end of the bracket.
+    pub ta: f64,
+    /// Guard value at `ta`.
+    pub ga: f64,
+    /// Right end of the bracket.
+    pub tb: f64,
+    /// Guard value at `tb`.
+    pub gb: f64,
+    /// Sign of the guard at `ta` (nonzero).
+    pub sign: i8,
 }
 
 #[cfg(test)]

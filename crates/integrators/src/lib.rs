@@ -12,7 +12,11 @@
 //! * [`Stepper`]: the common interface of [`Rk4`], [`Dopri5`] and [`Dop853`]: `init`, `step`,
 //!   `integrate`, `reset`, `dense` (with `prepare_dense` for a lazy [`Dop853`]), and the
 //!   accessors `t`, `t_prev`, `y`, `h`, `stats`.
-//! * [`Dopri5Options`], [`Dop853Options`] / [`Tolerance`], [`Rk4Options`]: configuration.
+//! * [`Solver`], [`Method`], [`SolverOptions`]: one hybrid driver for every method, chosen at
+//!   run time; [`Solver::advance`] steps to the next terminal event with an [`Observer`]
+//!   (module docs of [`Solver`]'s source, `driver.rs`, and the bouncing-ball example there).
+//! * [`Dopri5Options`], [`Dop853Options`] / [`Tolerance`], [`Rk4Options`]: each method's own
+//!   configuration; [`EventOptions`]: event location, nested in all of them.
 //! * [`StopReason`], [`Event`], [`Outcome`], [`Stats`]: results. [`Error`]: every failure.
 //! * [`problems`]: reference problems with exact solutions; [`tableau`]: the coefficients.
 //!
@@ -82,7 +86,7 @@
 //!
 //! A crossing is located on the dense output of the step by Anderson–Björck regula falsi
 //! with a bisection safeguard (the bracket is always kept, termination is guaranteed) until
-//! the bracket is shorter than `tol(t) = max(event_tol_abs, event_tol_rel |t|)`
+//! the bracket is shorter than `tol(t) = max(tol_abs, tol_rel |t|)` ([`EventOptions`])
 //! (by default `1e-13 · max(1, |t|)`). The reported time is the **right** end of the final
 //! bracket, so the guard has already changed sign there: a caller evaluating `g` at
 //! `(event.t, event.y)` sees `g <= 0` after a falling and `g >= 0` after a rising crossing.
@@ -97,7 +101,7 @@
 //! **Limitation**: by default signs are compared only at step ends, so two sign changes of
 //! one guard inside a single step are missed. Either bound the step
 //! ([`Dopri5Options::h_max`], or a smaller [`Rk4`] step) below the shortest interval between
-//! zeros, or set `event_samples = k` (every method's options): the guards are then also
+//! zeros, or set [`EventOptions::samples`] `= k` (every method's `events`): the guards are then also
 //! evaluated at `k` equally spaced interior points of each accepted step, on its dense
 //! output, the scan above runs over the `k + 1` sub-intervals, and each guard's first
 //! admitted crossing in the step is bracketed in its sub-interval (a dip narrower than
@@ -106,7 +110,7 @@
 //! ## Restarts
 //!
 //! `init(t0, ..)` and `reset(t, ..)` (the caller changed the state, e.g. an impact) start a
-//! **restart window** `(t_r, t_r + δ]` with `δ = event_restart_factor · tol(t_r)` (default
+//! **restart window** `(t_r, t_r + δ]` with `δ = restart_factor · tol(t_r)` ([`EventOptions`]) (default
 //! `100 · 1e-13 · max(1, |t_r|)`):
 //!
 //! 1. every crossing inside the window is spurious and is not reported; in particular the
@@ -118,7 +122,7 @@
 //!
 //! So a guard that is zero (or within rounding of zero, on either side) at the restart only
 //! fires after a genuine later sign change. A genuine crossing within `δ` of a restart is
-//! lost; set `event_restart_factor = 0` to keep only rule 2 with `δ = 0` (exact zeros pending).
+//! lost; set `restart_factor = 0` to keep only rule 2 with `δ = 0` (exact zeros pending).
 //!
 //! ## Errors
 //!
@@ -134,13 +138,15 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 mod adaptive;
+mod dense;
 mod dop853;
 mod dopri5;
+mod driver;
 mod error;
 mod events;
 pub mod problems;
 mod rk4;
-mod sealed;
+mod state;
 mod stepper;
 mod system;
 pub mod tableau;
@@ -148,7 +154,9 @@ pub mod tableau;
 pub use adaptive::Tolerance;
 pub use dop853::{Dop853, Dop853Options};
 pub use dopri5::{Dopri5, Dopri5Options};
+pub use driver::{Advance, Method, Observer, Solver, SolverOptions};
 pub use error::Error;
+pub use events::EventOptions;
 pub use rk4::{Rk4, Rk4Options};
 pub use stepper::{Event, Outcome, Stats, Stepper, StopReason};
 pub use system::{Direction, Guard, System};

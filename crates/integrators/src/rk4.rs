@@ -1,7 +1,8 @@
 //! The classical fixed-step Runge–Kutta method.
 
-use crate::events::EventTol;
-use crate::sealed::{all_finite, Core, DenseKind, Method};
+use crate::dense::DenseKind;
+use crate::events::EventOptions;
+use crate::state::{all_finite, Core, Scheme};
 use crate::{Error, System};
 
 /// Options of [`Rk4`].
@@ -12,21 +13,8 @@ pub struct Rk4Options {
     pub h: f64,
     /// Maximum number of steps in one `step`/`integrate` call (default `10_000_000`).
     pub max_steps: usize,
-    /// Relative event time tolerance (default `1e-13`).
-    pub event_tol_rel: f64,
-    /// Absolute event time tolerance (default `1e-13`); the tolerance at `t` is
-    /// `max(event_tol_abs, event_tol_rel * |t|)`.
-    pub event_tol_abs: f64,
-    /// Length of the restart window in units of the event time tolerance (default `100`).
-    pub event_restart_factor: f64,
-    /// Interior points of each accepted step at which the guards are also evaluated, on the
-    /// step's dense output (default `0`: guard signs are compared at the step ends only, as
-    /// in Hairer's codes). With `k > 0` a guard that crosses zero and comes back within one
-    /// step (two crossings, equal signs at both ends) is still located, provided the samples
-    /// split the step finely enough to see it; the first admitted crossing of each guard in
-    /// the step is the one located. Costs `k` guard evaluations per step (and, for DOP853
-    /// without `dense_output`, the three extra stages of the interpolant). At most 1000.
-    pub event_samples: usize,
+    /// Event location: time tolerances, restart window, interior guard samples.
+    pub events: EventOptions,
 }
 
 impl Default for Rk4Options {
@@ -35,10 +23,7 @@ impl Default for Rk4Options {
         Self {
             h: 1e-3,
             max_steps: 10_000_000,
-            event_tol_rel: EventTol::DEFAULT.rel,
-            event_tol_abs: EventTol::DEFAULT.abs,
-            event_restart_factor: EventTol::DEFAULT.restart_factor,
-            event_samples: EventTol::DEFAULT.samples,
+            events: EventOptions::default(),
         }
     }
 }
@@ -92,14 +77,9 @@ impl Rk4 {
                 reason: "must be >= 1",
             });
         }
-        let ev = EventTol::new(
-            opts.event_tol_rel,
-            opts.event_tol_abs,
-            opts.event_restart_factor,
-            opts.event_samples,
-        )?;
+        opts.events.validate()?;
         Ok(Self {
-            core: Core::new(ev),
+            core: Core::new(opts.events),
             h: opts.h,
             max_steps: opts.max_steps,
             k2: Vec::new(),
@@ -111,7 +91,7 @@ impl Rk4 {
     }
 }
 
-impl Method for Rk4 {
+impl Scheme for Rk4 {
     fn core(&self) -> &Core {
         &self.core
     }

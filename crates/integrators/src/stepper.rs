@@ -1,6 +1,6 @@
 //! The common stepping interface [`Stepper`] and its result types.
 
-use crate::sealed::{self, Method};
+use crate::state::{self, Scheme};
 use crate::{Error, System};
 
 /// Counters of the work done since the last `init` (accumulated across `reset`).
@@ -63,13 +63,13 @@ pub struct Outcome {
 /// The trait is sealed (only this crate's methods implement it); import it to call the methods.
 /// All methods are generic over `S: System + ?Sized`, so `&mut dyn System` works too.
 /// Integration runs forward in time only.
-pub trait Stepper: Method {
+pub trait Stepper: Scheme {
     /// Starts an integration at `(t0, y0)`: validates `y0.len() == sys.dim()` and that `t0`,
     /// `y0` and `f(t0, y0)` are finite, reads the guard list, evaluates the guards at `t0`,
     /// chooses the first step size and clears the statistics. The restart rule (crate docs,
     /// "Restarts") applies from `t0`.
     fn init<S: System + ?Sized>(&mut self, sys: &mut S, t0: f64, y0: &[f64]) -> Result<(), Error> {
-        sealed::start(self, sys, t0, y0, false)
+        state::start(self, sys, t0, y0, false)
     }
 
     /// The caller changed the state (e.g. an impact) and goes on from `(t, y)`: like `init`
@@ -78,7 +78,7 @@ pub trait Stepper: Method {
     /// restart window after `t`, do not fire (crate docs, "Restarts"). May also be called
     /// before `init`.
     fn reset<S: System + ?Sized>(&mut self, sys: &mut S, t: f64, y: &[f64]) -> Result<(), Error> {
-        sealed::start(self, sys, t, y, true)
+        state::start(self, sys, t, y, true)
     }
 
     /// Takes one accepted step (never past `t_end`; the last step is shrunk to end exactly at
@@ -91,7 +91,7 @@ pub trait Stepper: Method {
     fn step<S: System + ?Sized>(&mut self, sys: &mut S, t_end: f64) -> Result<StopReason, Error> {
         let mut used = 0;
         let max = self.max_steps();
-        sealed::step_impl(self, sys, t_end, &mut used, max)
+        state::step_impl(self, sys, t_end, &mut used, max)
     }
 
     /// Steps until `t_end` or the first terminal event. At most `max_steps` step attempts are
@@ -101,7 +101,7 @@ pub trait Stepper: Method {
         let max = self.max_steps();
         let mut events = Vec::new();
         loop {
-            match sealed::step_impl(self, sys, t_end, &mut used, max)? {
+            match state::step_impl(self, sys, t_end, &mut used, max)? {
                 StopReason::InternalStep => {}
                 StopReason::Event(e) if e.terminal => {
                     return Ok(Outcome {
@@ -208,4 +208,4 @@ pub trait Stepper: Method {
     }
 }
 
-impl<T: Method> Stepper for T {}
+impl<T: Scheme> Stepper for T {}

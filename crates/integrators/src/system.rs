@@ -37,7 +37,7 @@ pub struct Guard {
     /// A terminal guard stops the integration at the located crossing (the solver state is moved
     /// there); a non-terminal one is only reported.
     pub terminal: bool,
-    /// Whether the guard is also checked at the interior samples of a step (`event_samples`;
+    /// Whether the guard is also checked at the interior samples of a step ([`EventOptions::samples`](crate::EventOptions::samples);
     /// default `true`). An unsampled guard is checked at step ends only, and
     /// [`System::eval_sampled_guards`] need not compute it (e.g. a contact force that needs a
     /// linear solve, where a position guard is cheap).
@@ -94,7 +94,7 @@ pub trait System {
     /// Evaluate all guards at `(t, y)` into `g` (`g.len() == guards().len()`). Default: nothing.
     fn eval_guards(&mut self, _t: f64, _y: &[f64], _g: &mut [f64]) {}
 
-    /// Evaluate the guards at an interior sample of a step (`event_samples > 0`): only the
+    /// Evaluate the guards at an interior sample of a step ([`EventOptions::samples`](crate::EventOptions::samples) `> 0`): only the
     /// entries of guards with [`Guard::sampled`] are read, so a system may leave the others
     /// alone. Default: [`System::eval_guards`].
     fn eval_sampled_guards(&mut self, t: f64, y: &[f64], g: &mut [f64]) {

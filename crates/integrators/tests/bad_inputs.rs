@@ -8,7 +8,9 @@
 use std::time::{Duration, Instant};
 
 use integrators::problems::HarmonicOscillator;
-use integrators::{Dopri5, Dopri5Options, Error, Rk4, Rk4Options, Stepper, System, Tolerance};
+use integrators::{
+    Dopri5, Dopri5Options, Error, EventOptions, Rk4, Rk4Options, Stepper, System, Tolerance,
+};
 
 fn opts_err(o: Dopri5Options) -> Error {
     Dopri5::new(o).expect_err("options must be rejected")
@@ -42,7 +44,10 @@ fn bad_tolerances() {
         }
     );
     let e = opts_err(Dopri5Options {
-        event_tol_rel: f64::NAN,
+        events: EventOptions {
+            tol_rel: f64::NAN,
+            ..EventOptions::default()
+        },
         ..Dopri5Options::default()
     });
     assert!(matches!(
@@ -138,7 +143,10 @@ fn bad_step_options() {
     assert!(matches!(
         Rk4::with_options(Rk4Options {
             h: 0.1,
-            event_tol_abs: -1.0,
+            events: EventOptions {
+                tol_abs: -1.0,
+                ..EventOptions::default()
+            },
             ..Rk4Options::default()
         }),
         Err(Error::InvalidTolerance { .. })

@@ -15,7 +15,8 @@ use std::f64::consts::{FRAC_PI_2, PI};
 
 use integrators::problems::{oscillator_error, simulate_bounces, BouncingBall, HarmonicOscillator};
 use integrators::{
-    Direction, Dop853, Dop853Options, Dopri5, Error, Guard, Stepper, StopReason, System, Tolerance,
+    Direction, Dop853, Dop853Options, Dopri5, Error, EventOptions, Guard, Stepper, StopReason,
+    System, Tolerance,
 };
 
 const T_END: f64 = 10.0;
@@ -375,7 +376,10 @@ fn bad_inputs_are_typed_errors() {
         ),
         (
             Dop853Options {
-                event_restart_factor: -1.0,
+                events: EventOptions {
+                    restart_factor: -1.0,
+                    ..EventOptions::default()
+                },
                 ..Dop853Options::default()
             },
             "event_restart_factor",

@@ -10,8 +10,8 @@
 
 use integrators::problems::HarmonicOscillator;
 use integrators::{
-    Direction, Dop853, Dop853Options, Dopri5, Dopri5Options, Error, Guard, Rk4, Rk4Options,
-    Stepper, System,
+    Direction, Dop853, Dop853Options, Dopri5, Dopri5Options, Error, EventOptions, Guard, Rk4,
+    Rk4Options, Stepper, System,
 };
 
 const LEVEL: f64 = 0.95;
@@ -52,7 +52,10 @@ fn first_event(method: &str, samples: usize, direction: Direction) -> Option<f64
         "dopri5" => {
             let mut s = Dopri5::new(Dopri5Options {
                 fixed_step: Some(1.0),
-                event_samples: samples,
+                events: EventOptions {
+                    samples,
+                    ..EventOptions::default()
+                },
                 ..Dopri5Options::default()
             })
             .unwrap();
@@ -62,7 +65,10 @@ fn first_event(method: &str, samples: usize, direction: Direction) -> Option<f64
         "dop853" => {
             let mut s = Dop853::new(Dop853Options {
                 fixed_step: Some(1.0),
-                event_samples: samples,
+                events: EventOptions {
+                    samples,
+                    ..EventOptions::default()
+                },
                 ..Dop853Options::default()
             })
             .unwrap();
@@ -72,7 +78,10 @@ fn first_event(method: &str, samples: usize, direction: Direction) -> Option<f64
         _ => {
             let mut s = Rk4::with_options(Rk4Options {
                 h: 1.0,
-                event_samples: samples,
+                events: EventOptions {
+                    samples,
+                    ..EventOptions::default()
+                },
                 ..Rk4Options::default()
             })
             .unwrap();
@@ -118,7 +127,10 @@ fn samples_leave_ordinary_crossings_unchanged() {
             rtol: integrators::Tolerance::Scalar(1e-10),
             atol: integrators::Tolerance::Scalar(1e-10),
             h_max: 0.05,
-            event_samples: samples,
+            events: EventOptions {
+                samples,
+                ..EventOptions::default()
+            },
             ..Dopri5Options::default()
         })
         .unwrap();
@@ -133,7 +145,10 @@ fn samples_leave_ordinary_crossings_unchanged() {
 #[test]
 fn too_many_samples_is_a_typed_error() {
     let e = Dopri5::new(Dopri5Options {
-        event_samples: 1001,
+        events: EventOptions {
+            samples: 1001,
+            ..EventOptions::default()
+        },
         ..Dopri5Options::default()
     });
     assert!(matches!(
@@ -181,7 +196,10 @@ fn an_unsampled_guard_is_checked_at_step_ends_only() {
     };
     let mut s = Dopri5::new(Dopri5Options {
         fixed_step: Some(1.0),
-        event_samples: 3,
+        events: EventOptions {
+            samples: 3,
+            ..EventOptions::default()
+        },
         ..Dopri5Options::default()
     })
     .unwrap();

@@ -101,6 +101,7 @@ fn hot_path_does_not_allocate() {
         dp.dense(0.5 * (dp.t_prev() + dp.t()), &mut y).unwrap();
     }
     assert_eq!(ALLOCS.load(Ordering::Relaxed) - before, 0);
+    the_driver_allocates_only_events();
 }
 
 fn dop853(dense_output: bool) -> Dop853 {
@@ -111,4 +112,54 @@ fn dop853(dense_output: bool) -> Dop853 {
         ..Dop853Options::default()
     })
     .unwrap()
+}
+
+/// The hybrid driver allocates nothing per internal step either: a walk of resets and advances
+/// allocates only the state of each returned event. Called from the one test of this binary
+/// (the counter is global, and tests run on parallel threads).
+fn the_driver_allocates_only_events() {
+    use integrators::problems::BouncingBall;
+    use integrators::{Advance, Method, Observer, Solver, SolverOptions};
+    struct Dense(Vec<f64>);
+    impl<S: System + ?Sized> Observer<S> for Dense {
+        fn on_step(&mut self, sys: &mut S, solver: &mut Solver) {
+            let t = 0.5 * (solver.t_prev() + solver.t());
+            solver.prepare_dense(sys).unwrap();
+            solver.dense(t, &mut self.0).unwrap();
+        }
+    }
+    for method in [Method::Rk4, Method::Dopri5, Method::Dop853] {
+        let mut ball = BouncingBall::new(9.81, 0.9);
+        let mut solver = Solver::new(&SolverOptions {
+            method,
+            rtol: 1e-10,
+            atol: 1e-10,
+            // Many internal steps per flight, for every method (the flights are parabolas,
+            // which the adaptive methods would otherwise cross in a few steps).
+            h_max: 0.01,
+            fixed_step: (method == Method::Rk4).then_some(1e-3),
+            ..SolverOptions::default()
+        })
+        .unwrap();
+        let mut obs = Dense(vec![0.0; 2]);
+        solver.init(&mut ball, 0.0, &[1.0, 0.0]).unwrap();
+        let mut y = [0.0; 2];
+        let before = ALLOCS.load(Ordering::Relaxed);
+        let mut events = 0;
+        for _ in 0..10 {
+            let Advance::Event(e) = solver.advance(&mut ball, 100.0, &mut obs).unwrap() else {
+                panic!("{method}: the ball stopped bouncing");
+            };
+            events += 1;
+            y.copy_from_slice(&e.y);
+            ball.impact(&mut y);
+            solver.reset(&mut ball, e.t, &y).unwrap();
+        }
+        let allocs = ALLOCS.load(Ordering::Relaxed) - before;
+        assert!(solver.stats().accepted > 50);
+        assert_eq!(
+            allocs, events,
+            "{method}: {allocs} allocations for {events} events"
+        );
+    }
 }
