@@ -102,7 +102,7 @@ pub enum Arming {
     AnkleAhead,
     /// Once the swing ankle is ahead and the swing knee has latched (C): a swing foot that
     /// meets the ground while the knee is still free is scuffing, not a (shank-releasing)
-    /// heel-strike. An alternative reading of the paper's "we allow [scuffing] if the foot
+    /// heel-strike. An alternative reading of the paper's "we allow \[scuffing\] if the foot
     /// travels below the floor not very seriously"; not MODEL.md's default.
     KneeLatched,
 }
@@ -150,6 +150,33 @@ pub enum Method {
     /// tight tolerances (the default).
     #[default]
     Dop853,
+}
+
+impl From<Method> for integrators::Method {
+    fn from(m: Method) -> Self {
+        match m {
+            Method::Dopri5 => integrators::Method::Dopri5,
+            Method::Dop853 => integrators::Method::Dop853,
+        }
+    }
+}
+
+/// The integrator options of `sim` (method, tolerances, largest step, interior guard samples):
+/// what the phases of a walk are integrated with, through one [`integrators::Solver`].
+impl From<&SimOptions> for integrators::SolverOptions {
+    fn from(o: &SimOptions) -> Self {
+        integrators::SolverOptions {
+            method: o.method.into(),
+            rtol: o.rtol,
+            atol: o.atol,
+            h_max: o.max_step,
+            events: integrators::EventOptions {
+                samples: o.event_samples,
+                ..integrators::EventOptions::default()
+            },
+            ..integrators::SolverOptions::default()
+        }
+    }
 }
 
 /// Numerical and physical options of the simulation.

@@ -29,12 +29,9 @@ use biped_model::{
     Constraint, ConstraintSet, FeetKind, JointTorques, Leg, ModelError, Point, Stabilization,
     Walker, Workspace,
 };
-use integrators::{
-    Direction, Dop853, Dop853Options, Dopri5, Dopri5Options, Guard, Stepper, StopReason, System,
-    Tolerance,
-};
+use integrators::{Advance, Direction, Guard, Observer, Solver, SolverOptions, Stepper, System};
 
-use crate::config::{Arming, ArrivalAnkle, Method, SectionEvent, TouchdownRule, WalkerConfig};
+use crate::config::{Arming, ArrivalAnkle, SectionEvent, TouchdownRule, WalkerConfig};
 use crate::error::PhaseError;
 use crate::hybrid::{
     contact_points, normal_row, release, touch, AnkleMode, ContactKind, FootContact, FootPoint,
@@ -347,10 +344,12 @@ impl Simulator {
             final_state: None,
         };
         let mut state = start.clone();
+        // One integrator for the whole walk: reset at every event, its buffers kept.
+        let mut solver = None;
         for k in 0..steps {
             let want = self.config.sim.sample_dt > 0.0;
-            let (rec, next) =
-                self.step_inner(&state, k, if want { Some(&mut sim.samples) } else { None });
+            let samples = if want { Some(&mut sim.samples) } else { None };
+            let (rec, next) = self.step_inner(&state, k, samples, &mut solver);
             let failed = rec.failure.is_some();
             sim.steps.push(rec);
             match next {
@@ -368,7 +367,7 @@ impl Simulator {
     /// state at the next section.
     pub fn step(&self, state: &FullState) -> Result<(StepRecord, Option<FullState>), PhaseError> {
         self.check_state(state)?;
-        Ok(self.step_inner(state, 0, None))
+        Ok(self.step_inner(state, 0, None, &mut None))
     }
 
     fn check_state(&self, s: &FullState) -> Result<(), PhaseError> {
@@ -396,20 +395,24 @@ impl Simulator {
         start: &FullState,
         index: usize,
         samples: Option<&mut Vec<Sample>>,
+        solver: &mut Option<Solver>,
     ) -> (StepRecord, Option<FullState>) {
-        self.run_inner(start, index, samples, SectionEvent::FootStrike)
+        self.run_inner(start, index, samples, SectionEvent::FootStrike, solver)
     }
 
+    /// One step (or up to the section event `stop_at`), integrated by `solver` (built here on
+    /// first use, then reused by the caller's later steps).
     fn run_inner(
         &self,
         start: &FullState,
         index: usize,
         samples: Option<&mut Vec<Sample>>,
         stop_at: SectionEvent,
+        solver: &mut Option<Solver>,
     ) -> (StepRecord, Option<FullState>) {
         let mut run = StepRun::new(self, start, index);
         run.stop_at = stop_at;
-        let next = run.run(samples);
+        let next = run.run(samples, solver);
         (run.finish(), next)
     }
 
@@ -426,8 +429,9 @@ impl Simulator {
         self.check_state(state)?;
         let mut records = Vec::new();
         let mut cur = state.clone();
+        let mut solver = None;
         for k in 0..2 {
-            let (rec, next) = self.run_inner(&cur, k, None, event);
+            let (rec, next) = self.run_inner(&cur, k, None, event, &mut solver);
             let stopped_at_event = rec.stopped_at.is_some();
             records.push(rec);
             match next {
@@ -560,10 +564,21 @@ impl Simulator {
     }
 }
 
-/// The integrator of a step.
-enum Solver {
-    Dopri5(Dopri5),
-    Dop853(Dop853),
+/// What the step loop does at each accepted integrator step of a phase: the friction and
+/// scuffing checks ([`StepRun::observe`]) and, when asked for, the dense samples.
+struct Watch<'r, 'a, 's> {
+    run: &'r mut StepRun<'a>,
+    samples: Option<&'s mut Vec<Sample>>,
+    next_sample: &'r mut f64,
+}
+
+impl<'p> Observer<PhaseSystem<'p>> for Watch<'_, '_, '_> {
+    fn on_step(&mut self, sys: &mut PhaseSystem<'p>, solver: &mut Solver) {
+        self.run.observe(sys, solver.y());
+        if let Some(s) = self.samples.as_deref_mut() {
+            self.run.sample(solver, sys, self.next_sample, s);
+        }
+    }
 }
 
 /// The outcome of resolving an impact.
@@ -1170,9 +1185,9 @@ impl<'a> StepRun<'a> {
         }
     }
 
-    fn sample<S: Stepper>(
+    fn sample(
         &mut self,
-        solver: &mut S,
+        solver: &mut Solver,
         sys: &mut PhaseSystem<'_>,
         next: &mut f64,
         out: &mut Vec<Sample>,
@@ -1222,41 +1237,31 @@ impl<'a> StepRun<'a> {
         }
     }
 
-    /// Integrate phase after phase until foot-strike or a failure.
-    fn run(&mut self, samples: Option<&mut Vec<Sample>>) -> Option<FullState> {
-        let o = self.sim.config.sim;
-        let made = match o.method {
-            Method::Dopri5 => Dopri5::new(Dopri5Options {
-                rtol: Tolerance::Scalar(o.rtol),
-                atol: Tolerance::Scalar(o.atol),
-                h_max: o.max_step,
-                event_samples: o.event_samples,
-                ..Dopri5Options::default()
-            })
-            .map(Solver::Dopri5),
-            Method::Dop853 => Dop853::new(Dop853Options {
-                rtol: Tolerance::Scalar(o.rtol),
-                atol: Tolerance::Scalar(o.atol),
-                h_max: o.max_step,
-                event_samples: o.event_samples,
-                ..Dop853Options::default()
-            })
-            .map(Solver::Dop853),
-        };
-        match made {
-            Ok(Solver::Dopri5(mut s)) => self.phases(&mut s, samples),
-            Ok(Solver::Dop853(mut s)) => self.phases(&mut s, samples),
-            Err(e) => {
-                self.fail(FailureKind::Numerical, e.to_string());
-                None
+    /// Integrate phase after phase until foot-strike or a failure, with one solver for every
+    /// phase (reset at each event, its buffers kept): `solver`, built from `sim` if it is
+    /// `None`.
+    fn run(
+        &mut self,
+        samples: Option<&mut Vec<Sample>>,
+        solver: &mut Option<Solver>,
+    ) -> Option<FullState> {
+        if solver.is_none() {
+            match Solver::new(&SolverOptions::from(&self.sim.config.sim)) {
+                Ok(s) => *solver = Some(s),
+                Err(e) => {
+                    self.fail(FailureKind::Numerical, e.to_string());
+                    return None;
+                }
             }
         }
+        let s = solver.as_mut()?;
+        self.phases(s, samples)
     }
 
-    /// The phase loop of [`StepRun::run`], for any integrator.
-    fn phases<S: Stepper>(
+    /// The phase loop of [`StepRun::run`].
+    fn phases(
         &mut self,
-        solver: &mut S,
+        solver: &mut Solver,
         mut samples: Option<&mut Vec<Sample>>,
     ) -> Option<FullState> {
         let sim = self.sim;
@@ -1309,27 +1314,22 @@ impl<'a> StepRun<'a> {
                 self.fail(FailureKind::Numerical, detail);
                 return None;
             }
-            let event = loop {
-                match solver.step(&mut sys, t_max) {
-                    Ok(StopReason::InternalStep) => {
-                        let yy = solver.y().to_vec();
-                        self.observe(&mut sys, &yy);
-                        if let Some(s) = samples.as_deref_mut() {
-                            self.sample(solver, &mut sys, &mut next_sample, s);
-                        }
-                    }
-                    Ok(StopReason::Event(e)) if e.terminal => break Some(e),
-                    Ok(StopReason::Event(_)) => {}
-                    Ok(StopReason::StopTime) => break None,
-                    Err(e) => {
-                        let detail = sys
-                            .error
-                            .take()
-                            .map_or_else(|| e.to_string(), |m| m.to_string());
-                        self.st.t = solver.t();
-                        self.fail(FailureKind::Numerical, detail);
-                        return None;
-                    }
+            let mut watch = Watch {
+                run: &mut *self,
+                samples: samples.as_deref_mut(),
+                next_sample: &mut next_sample,
+            };
+            let event = match solver.advance(&mut sys, t_max, &mut watch) {
+                Ok(Advance::Event(e)) => Some(e),
+                Ok(Advance::StopTime) => None,
+                Err(e) => {
+                    let detail = sys
+                        .error
+                        .take()
+                        .map_or_else(|| e.to_string(), |m| m.to_string());
+                    self.st.t = solver.t();
+                    self.fail(FailureKind::Numerical, detail);
+                    return None;
                 }
             };
             self.rhs_evals += solver.stats().rhs_evals - before;

@@ -66,7 +66,7 @@
 
 use contact_phases::{Arming, FailureKind, Method, TouchdownRule, WalkerConfig, ARM_MARGIN};
 use integrators::{
-    Direction, Dop853, Dop853Options, Dopri5, Dopri5Options, Guard, StopReason, System,
+    Advance, Direction, EventOptions, Guard, Solver, SolverOptions, Stepper, System,
 };
 
 use crate::map::{check_section, numerical, MapFailure, MapStep, StepMap};
@@ -484,36 +484,21 @@ impl CompassGait {
     pub fn step(&self, z: &[f64]) -> Result<CompassStep, MapFailure> {
         check_section(z, 4)?;
         let o = &self.opts;
-        match o.method {
-            Method::Dopri5 => {
-                let solver = Dopri5::new(Dopri5Options {
-                    rtol: o.rtol.into(),
-                    atol: o.atol.into(),
-                    h_max: o.max_step,
-                    event_samples: o.event_samples,
-                    ..Dopri5Options::default()
-                });
-                self.run(solver.map_err(|e| numerical(0.0, e))?, z)
-            }
-            Method::Dop853 => {
-                let solver = Dop853::new(Dop853Options {
-                    rtol: o.rtol.into(),
-                    atol: o.atol.into(),
-                    h_max: o.max_step,
-                    event_samples: o.event_samples,
-                    dense_output: false,
-                    ..Dop853Options::default()
-                });
-                self.run(solver.map_err(|e| numerical(0.0, e))?, z)
-            }
-        }
+        let solver = Solver::new(&SolverOptions {
+            method: o.method.into(),
+            rtol: o.rtol,
+            atol: o.atol,
+            h_max: o.max_step,
+            events: EventOptions {
+                samples: o.event_samples,
+                ..EventOptions::default()
+            },
+            ..SolverOptions::default()
+        });
+        self.run(solver.map_err(|e| numerical(0.0, e))?, z)
     }
 
-    fn run<St: integrators::Stepper>(
-        &self,
-        mut solver: St,
-        z: &[f64],
-    ) -> Result<CompassStep, MapFailure> {
+    fn run(&self, mut solver: Solver, z: &[f64]) -> Result<CompassStep, MapFailure> {
         let y0 = [z[0], z[1], z[2], z[3]];
         let l = self.p.leg_length;
         let mut sys = Dynamics {
@@ -540,20 +525,16 @@ impl CompassGait {
             .map_err(|e| numerical(0.0, e))?;
         let mut arming_time = 0.0;
         loop {
-            let event = loop {
-                match solver.step(&mut sys, t_end) {
-                    Ok(StopReason::InternalStep) => {}
-                    Ok(StopReason::Event(e)) if e.terminal => break e,
-                    Ok(StopReason::Event(_)) => {}
-                    Ok(StopReason::StopTime) => {
-                        return fail(
-                            FailureKind::StepTime,
-                            solver.t(),
-                            format!("no foot-strike within {t_end} s"),
-                        )
-                    }
-                    Err(e) => return Err(numerical(solver.t(), e)),
+            let event = match solver.advance(&mut sys, t_end, &mut ()) {
+                Ok(Advance::Event(e)) => e,
+                Ok(Advance::StopTime) => {
+                    return fail(
+                        FailureKind::StepTime,
+                        solver.t(),
+                        format!("no foot-strike within {t_end} s"),
+                    )
                 }
+                Err(e) => return Err(numerical(solver.t(), e)),
             };
             let y = &event.y;
             match event.guard {

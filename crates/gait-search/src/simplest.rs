@@ -60,9 +60,7 @@
 //! integrator error is [`FailureKind::Numerical`].
 
 use contact_phases::FailureKind;
-use integrators::{
-    Direction, Dop853, Dop853Options, Dopri5, Dopri5Options, Guard, Stepper, StopReason, System,
-};
+use integrators::{Advance, Direction, Guard, Solver, SolverOptions, Stepper, System};
 
 use crate::map::{check_section, numerical, MapFailure, MapStep, StepMap};
 
@@ -73,16 +71,10 @@ use crate::map::{check_section, numerical, MapFailure, MapStep, StepMap};
 /// `theta*_0 = A gamma^(1/3)`.
 const ASYMPTOTIC: [f64; 4] = [0.970_956, -0.270_837, -1.045_203, 1.062_895];
 
-/// The integration method of a [`SimplestWalker`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum Method {
-    /// Dormand-Prince 5(4), [`integrators::Dopri5`].
-    Dopri5,
-    /// Dormand-Prince 8(5,3), [`integrators::Dop853`] (default): about a sixth of the
-    /// right-hand-side evaluations of `Dopri5` at the default tolerance `1e-12`.
-    #[default]
-    Dop853,
-}
+/// The integration method of a [`SimplestWalker`]: the integrators' own choice ([`Method::Rk4`]
+/// needs a fixed step, which [`SimplestOptions`] does not give, so it fails as a numerical
+/// error).
+pub use integrators::Method;
 
 /// Options of [`SimplestWalker`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -275,33 +267,19 @@ impl SimplestWalker {
     /// One step from `z = (theta, theta')` just after heel-strike, with its details.
     pub fn step(&self, z: &[f64]) -> Result<SimplestStep, MapFailure> {
         check_section(z, 2)?;
-        let (rtol, atol, h_max) = (self.opts.rtol, self.opts.atol, self.opts.h_max);
-        match self.opts.method {
-            Method::Dopri5 => {
-                let solver = Dopri5::new(Dopri5Options {
-                    rtol: rtol.into(),
-                    atol: atol.into(),
-                    h_max,
-                    ..Dopri5Options::default()
-                });
-                self.run(solver.map_err(|e| numerical(0.0, e))?, z)
-            }
-            Method::Dop853 => {
-                // Lazy dense output: the interpolant is only formed where events are located.
-                let solver = Dop853::new(Dop853Options {
-                    rtol: rtol.into(),
-                    atol: atol.into(),
-                    h_max,
-                    dense_output: false,
-                    ..Dop853Options::default()
-                });
-                self.run(solver.map_err(|e| numerical(0.0, e))?, z)
-            }
-        }
+        // DOP853's dense output is lazy: the interpolant is only formed where events are located.
+        let solver = Solver::new(&SolverOptions {
+            method: self.opts.method,
+            rtol: self.opts.rtol,
+            atol: self.opts.atol,
+            h_max: self.opts.h_max,
+            ..SolverOptions::default()
+        });
+        self.run(solver.map_err(|e| numerical(0.0, e))?, z)
     }
 
     /// The step with a configured solver.
-    fn run<St: Stepper>(&self, mut solver: St, z: &[f64]) -> Result<SimplestStep, MapFailure> {
+    fn run(&self, mut solver: Solver, z: &[f64]) -> Result<SimplestStep, MapFailure> {
         let y0 = Self::full_state([z[0], z[1]]);
         let t_end = self.opts.max_step_time;
         let mut sys = Dynamics {
@@ -313,20 +291,16 @@ impl SimplestWalker {
             .map_err(|e| numerical(0.0, e))?;
         let mut arming_time = 0.0;
         loop {
-            let event = loop {
-                match solver.step(&mut sys, t_end) {
-                    Ok(StopReason::InternalStep) => {}
-                    Ok(StopReason::Event(e)) if e.terminal => break e,
-                    Ok(StopReason::Event(_)) => {}
-                    Ok(StopReason::StopTime) => {
-                        return Err(MapFailure::StepFailed {
-                            kind: FailureKind::StepTime,
-                            t: solver.t(),
-                            detail: format!("no heel-strike within {t_end} (units sqrt(l/g))"),
-                        })
-                    }
-                    Err(e) => return Err(numerical(solver.t(), e)),
+            let event = match solver.advance(&mut sys, t_end, &mut ()) {
+                Ok(Advance::Event(e)) => e,
+                Ok(Advance::StopTime) => {
+                    return Err(MapFailure::StepFailed {
+                        kind: FailureKind::StepTime,
+                        t: solver.t(),
+                        detail: format!("no heel-strike within {t_end} (units sqrt(l/g))"),
+                    })
                 }
+                Err(e) => return Err(numerical(solver.t(), e)),
             };
             match event.guard {
                 0 if !sys.armed => {
