@@ -14,7 +14,7 @@ use gait_search::basin::{compute_basin, Basin, BasinSpec};
 use gait_search::continuation::{continue_branch, Branch, ContinuationSpec};
 use gait_search::grid::linspace;
 use gait_search::params::Tie;
-use gait_search::summary::{summarize, GaitSummary};
+use gait_search::summary::{summarize, GaitSummary, SummaryError};
 use gait_search::{NewtonOptions, WalkerMap, WalkerMapOptions};
 use plotters::style::RGBColor;
 
@@ -44,13 +44,15 @@ pub struct ReproduceArgs {
 
 /// The paper's numbers (section 4; MODEL.md 5).
 const PAPER_K: [(f64, f64); 5] = contact_phases::PAPER_STIFFNESS;
+/// The research log of the gait searches, shown in REPORT.md's prose.
+const SEARCH_LOG: &str = include_str!("../../../docs/gait-searches.md");
 const PAPER_V: [Option<f64>; 5] = [None, None, Some(0.3776), Some(0.9029), Some(0.8856)];
 const PAPER_SR: [Option<f64>; 5] = [None, None, Some(0.0498), Some(0.0432), Some(0.1200)];
 
 struct GaitRun {
     n: usize,
     config: WalkerConfig,
-    summary: Result<GaitSummary, String>,
+    summary: Result<GaitSummary, SummaryError>,
     basin: Option<Basin>,
 }
 
@@ -678,7 +680,7 @@ fn report(
                     run.n,
                     k.0,
                     k.1,
-                    e.replace('|', "/")
+                    e.to_string().replace('|', "/")
                 );
             }
         }
@@ -690,6 +692,13 @@ fn report(
     for run in runs {
         let _ = writeln!(r, "- gait{}: {}", run.n, run.config.description);
     }
+    // The research log of the gait searches (docs/gait-searches.md), as prose: what was tried, not recomputed.
+    let log = SEARCH_LOG.replacen(
+        "# Gait 4: the searches so far",
+        "### Gait 4: the searches so far",
+        1,
+    );
+    let _ = writeln!(r, "\n{}", log.trim_end());
     let _ = writeln!(r, "\n## The paper beside ours\n");
     let _ = writeln!(r, "| claim (paper) | paper | ours | verdict |");
     let _ = writeln!(r, "|---|---|---|---|");
@@ -726,9 +735,9 @@ fn report(
             }
             w
         } else if paper_has_fh {
-            "differs: impossible in this model. Its sequence has a heel-strike F followed by H, and a heel-strike with the trailing foot flat always releases the trailing heel: with MODEL.md's rigid arriving ankle the loop ground - trailing ankle - hip - arriving heel is a rigid triangle (8 constraint rows on 8 coordinates), and with a spring ankle the arriving heel bounces off (test `heel_strike_on_a_flat_trailing_foot`). No torque schedule or mass changes this".to_string()
+            "differs: not found. Its sequence has a heel-strike F followed by H (double support on the flat trailing foot and the arriving heel). Under MODEL.md's impact model the heel-strike released the trailing heel in the state tested (test `heel_strike_on_a_flat_trailing_foot`, rigid and spring arriving ankle); MODEL.md 6b gives the wider analysis: with a rigid arriving ankle F H occurs only in slivers of heel-velocity directions, with a spring ankle only for a rising heel or a walker falling back; so it is rare in this model, not shown impossible".to_string()
         } else if contact_phases::record::GAITS[i].contains("I L") {
-            "differs: not found. Its foot-strike L must keep the trailing toe for the push-off A that follows; in this model L keeps it only while the trailing foot is within about 0.4 rad of flat (0.42 rad at a step of 0.4 l, 0.37 rad at 0.8 l), whatever the pre-impact velocity (test `foot_strike_on_a_trailing_toe`), and the gaits found have their trailing foot at 0.33 rad already at the heel-strike G, turning at 2.4 rad/s: L, when it comes before the toe-off, releases the toe (the `gait4` preset says what was tried)".to_string()
+            "differs: not found. Its foot-strike L must keep the trailing toe for the push-off A that follows; in this model L keeps it only while the trailing foot is within about 0.4 rad of flat (0.42 rad at a step of 0.4 l, 0.37 rad at 0.8 l), whatever the pre-impact velocity (test `foot_strike_on_a_trailing_toe`), and the gaits found have their trailing foot at 0.33 rad already at the heel-strike G, turning at 2.4 rad/s: L, when it comes before the toe-off, releases the toe (docs/gait-searches.md says what was tried)".to_string()
         } else if same_gait {
             format!(
                 "differs: a stable gait {} exists, but at K = ({:.2}, {:.2}), not at the paper's stiffness (see the preset description)",
@@ -882,7 +891,7 @@ fn report(
         });
     let _ = writeln!(
         r,
-        "| total mass M (the paper leaves it open) | - | M = 10 kg (MODEL.md 1) by default; the prototype gait, torques and stiffness fixed in N m, exists for M in [{m_lo:.2}, {m_hi:.2}] kg. A stable gait 5 at the paper's K = (40, 95) was found with M = 4, 4.5 and 5 kg (`biped search-actuation --gait 5 --ka 40 --kb 95 --mass M --seed 1`, torques and stiffness scaled by M / 10 on the way) and not with M = 6, 7, 8 or 10 kg; the `gait5` preset has M = 4 kg | partly calibrated: M of about 4-5 kg reproduces gait 5 at the paper's stiffness (not its velocity); gaits 1-3 are impossible at any M (above); gait 4 was not found at M = 4 or 10 kg |"
+        "| total mass M (the paper leaves it open) | - | M = 10 kg (MODEL.md 1) by default; the prototype gait, torques and stiffness fixed in N m, exists for M in [{m_lo:.2}, {m_hi:.2}] kg. A stable gait 5 at the paper's K = (40, 95) was found with M = 4, 4.5 and 5 kg (`biped search-actuation --gait 5 --ka 40 --kb 95 --mass M --seed 1`, torques and stiffness scaled by M / 10 on the way) and not with M = 6, 7, 8 or 10 kg; the `gait5` preset has M = 4 kg | partly calibrated: M of about 4-5 kg reproduces gait 5 at the paper's stiffness (not its velocity); gaits 1-3 were not found (above); gait 4 was not found at M = 4 or 10 kg |"
     );
     let _ = writeln!(
         r,

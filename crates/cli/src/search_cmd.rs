@@ -1133,7 +1133,7 @@ pub fn search_actuation(args: &ActuationArgs) -> Result<String, UserError> {
     let res = gait_search::actuation::search_actuation(&base, &spec, &log);
     let mut cfg = res.config.clone();
     cfg.description = format!(
-        "Gait {} search (seed {}, from `{}`): {} at K_a = {}, K_b = {}, M = {} kg: gait {:?}{}, \
+        "Gait {} search (seed {}, from `{}`): {} at K_a = {}, K_b = {}, M = {} kg: gait {}{}, \
          sequence `{}`, largest multiplier {:.4}, velocity {:.4} l/s, specific resistance {}.",
         args.gait,
         args.seed,
@@ -1153,7 +1153,7 @@ pub fn search_actuation(args: &ActuationArgs) -> Result<String, UserError> {
         cfg.walker.ankle.k_a,
         cfg.walker.ankle.k_b,
         cfg.walker.total_mass,
-        res.best.gait,
+        res.best.gait.map_or("other".to_string(), |g| g.to_string()),
         if res.best.exact {
             ""
         } else {

@@ -7,10 +7,29 @@ use std::fmt;
 use contact_phases::WalkerConfig;
 use serde::Serialize;
 
-use crate::floquet::Multiplier;
+use contact_phases::PhaseError;
+
+use crate::floquet::{FloquetError, Multiplier};
 use crate::map::StepMap;
-use crate::newton::{find_fixed_point, NewtonOptions};
+use crate::newton::{find_fixed_point, NewtonError, NewtonOptions};
 use crate::walker_map::WalkerMap;
+
+/// Why a configuration has no [`GaitSummary`].
+#[derive(Debug, thiserror::Error)]
+pub enum SummaryError {
+    /// The configuration gives no simulator.
+    #[error(transparent)]
+    Config(#[from] PhaseError),
+    /// Newton found no fixed point from the configuration's start.
+    #[error(transparent)]
+    Newton(#[from] NewtonError),
+    /// The multipliers could not be computed.
+    #[error("Floquet multipliers: {0}")]
+    Floquet(#[from] FloquetError),
+    /// The step map returned no step record (a map that is not a walker's).
+    #[error("the step map gave no step record")]
+    NoRecord,
+}
 
 /// The period-one gait of a configuration.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -50,16 +69,11 @@ pub struct GaitSummary {
 }
 
 /// Find and describe the gait of `config` (Newton from its start state, default options).
-pub fn summarize(config: &WalkerConfig) -> Result<GaitSummary, String> {
-    let map = WalkerMap::new(config.clone()).map_err(|e| e.to_string())?;
-    let fp = find_fixed_point(&map, &config.start.z, &NewtonOptions::default())
-        .map_err(|e| e.to_string())?;
-    let fl = fp.floquet().map_err(|e| e.to_string())?;
-    let rec = fp
-        .step
-        .record
-        .as_ref()
-        .ok_or("the step map gave no record")?;
+pub fn summarize(config: &WalkerConfig) -> Result<GaitSummary, SummaryError> {
+    let map = WalkerMap::new(config.clone())?;
+    let fp = find_fixed_point(&map, &config.start.z, &NewtonOptions::default())?;
+    let fl = fp.floquet()?;
+    let rec = fp.step.record.as_ref().ok_or(SummaryError::NoRecord)?;
     Ok(GaitSummary {
         names: map.names(),
         z: fp.z.clone(),
@@ -122,32 +136,5 @@ impl fmt::Display for GaitSummary {
             self.max_multiplier,
             if self.stable { "stable" } else { "unstable" }
         )
-    }
-}
-
-/// Print a preset's description and its gait (the body of the `gaitN` examples). Exit code 1
-/// if the preset has no fixed point (the reason is printed).
-pub fn print_preset(name: &str) -> std::process::ExitCode {
-    let config = match WalkerConfig::preset(name) {
-        Ok(c) => c,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return std::process::ExitCode::FAILURE;
-        }
-    };
-    println!("preset {name}: {}", config.description);
-    println!(
-        "K_a = {}, K_b = {} N m/rad, M = {} kg",
-        config.walker.ankle.k_a, config.walker.ankle.k_b, config.walker.total_mass
-    );
-    match summarize(&config) {
-        Ok(s) => {
-            print!("{s}");
-            std::process::ExitCode::SUCCESS
-        }
-        Err(e) => {
-            println!("no fixed point found from the preset's start: {e}");
-            std::process::ExitCode::FAILURE
-        }
     }
 }
