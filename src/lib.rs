@@ -15,3 +15,8 @@ pub use biped_model as model;
 pub use contact_phases as phases;
 pub use gait_search as search;
 pub use integrators;
+
+/// The README's Rust snippets, compiled and run as doctests so that they stay true.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;
