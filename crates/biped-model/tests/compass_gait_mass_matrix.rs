@@ -11,6 +11,7 @@
 //! `G^T M_q G`, `G = dq/d(theta1, theta2)`. It must equal the closed form to 1e-12.
 
 mod common;
+use approx::assert_abs_diff_eq;
 use biped_model::{Walker, WalkerParams};
 use common::*;
 use rand::Rng;
@@ -37,13 +38,9 @@ fn reduced_mass_matrix_equals_goswami_closed_form() {
         let m_ss = (m_h + m) * l * l + m * a * a;
         let m_nn = m * b * b;
         let m_sn = -m * l * b * c;
-        assert!(
-            (red[(0, 0)] - m_ss).abs() <= 1e-12,
-            "{}",
-            red[(0, 0)] - m_ss
-        );
-        assert!((red[(1, 1)] - m_nn).abs() <= 1e-12);
-        assert!((red[(0, 1)] - m_sn).abs() <= 1e-12);
-        assert!((red[(1, 0)] - m_sn).abs() <= 1e-12);
+        assert_abs_diff_eq!(red[(0, 0)], m_ss, epsilon = 1e-12);
+        assert_abs_diff_eq!(red[(1, 1)], m_nn, epsilon = 1e-12);
+        assert_abs_diff_eq!(red[(0, 1)], m_sn, epsilon = 1e-12);
+        assert_abs_diff_eq!(red[(1, 0)], m_sn, epsilon = 1e-12);
     }
 }

@@ -6,6 +6,7 @@
 //! angular momentum of the point masses about it is conserved, to 1e-12.
 
 mod common;
+use approx::assert_abs_diff_eq;
 use biped_model::{Constraint, ConstraintSet, Leg, Point, Walker, WalkerParams, Workspace};
 use common::*;
 
@@ -30,7 +31,7 @@ fn check_impact(w: &Walker, set: &ConstraintSet, q: &[f64], qd: &[f64], pivot: O
     // Carnot: the loss equals the kinetic energy of the velocity jump.
     let jump: Vec<f64> = (0..n).map(|k| qd[k] - qdp[k]).collect();
     let ke_jump = w.kinetic_energy(q, &jump).unwrap();
-    assert!((ke_minus - ke_plus - ke_jump).abs() <= 1e-12 * ke_minus);
+    assert_abs_diff_eq!(ke_minus - ke_plus, ke_jump, epsilon = 1e-12 * ke_minus);
     if let Some(p) = pivot {
         let o = w.position(p, q).unwrap();
         let h_minus = w.angular_momentum_about(q, qd, o).unwrap();

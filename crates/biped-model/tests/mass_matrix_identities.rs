@@ -4,6 +4,7 @@
 //! on seeded random states of both presets.
 
 mod common;
+use approx::assert_abs_diff_eq;
 use biped_model::{Walker, WalkerParams};
 use common::*;
 
@@ -37,7 +38,7 @@ fn mass_matrix_is_spd_and_gives_the_kinetic_energy() {
                 "{quad} vs {direct}"
             );
             let ke = w.kinetic_energy(&q, &qd).unwrap();
-            assert!((ke - direct).abs() <= 1e-14 * direct);
+            assert_abs_diff_eq!(ke, direct, epsilon = 1e-14 * direct);
         }
     }
 }

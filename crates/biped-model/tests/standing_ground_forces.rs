@@ -5,6 +5,7 @@
 //! `gamma` (W the total weight), to 1e-12 relative.
 
 mod common;
+use approx::assert_abs_diff_eq;
 use biped_model::{Constraint, ConstraintSet, JointTorques, Leg, Point, Walker, WalkerParams};
 use common::max_abs;
 
@@ -67,7 +68,7 @@ fn standing(slope: f64, spread: f64) {
         "normal {normal} vs {}",
         weight * slope.cos()
     );
-    assert!((tangential + weight * slope.sin()).abs() <= 1e-12 * weight);
+    assert_abs_diff_eq!(tangential, -weight * slope.sin(), epsilon = 1e-12 * weight);
 }
 
 #[test]

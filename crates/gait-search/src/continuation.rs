@@ -197,15 +197,13 @@ pub fn continue_branch(
     let fp0 = find_fixed_point(&map, z0, &spec.newton).map_err(ContinuationError::Start)?;
     let first = branch_point(p0, &fp0);
     progress(&first);
+    // The last point of the branch (there is always one: the start).
+    let mut last = first.clone();
     let mut points = vec![first];
     let mut gait_changes = Vec::new();
     let dir = if spec.to >= p0 { 1.0 } else { -1.0 };
     let mut h = spec.step.min(spec.max_step);
     let end = loop {
-        let last = points
-            .last()
-            .cloned()
-            .unwrap_or_else(|| unreachable_point(p0));
         if (spec.to - last.p) * dir <= 0.0 {
             break BranchEnd::Reached;
         }
@@ -241,6 +239,7 @@ pub fn continue_branch(
                     h = (h * 1.5).min(spec.max_step);
                 }
                 progress(&bp);
+                last = bp.clone();
                 points.push(bp);
             }
             Err(reason) => {
@@ -275,21 +274,4 @@ pub fn continue_branch(
         gait_changes,
         end,
     })
-}
-
-fn unreachable_point(p: f64) -> BranchPoint {
-    BranchPoint {
-        p,
-        z: vec![],
-        multipliers: vec![],
-        max_multiplier: f64::NAN,
-        stable: false,
-        gait: String::new(),
-        sequence: String::new(),
-        step_length: f64::NAN,
-        step_time: f64::NAN,
-        velocity: f64::NAN,
-        specific_resistance: None,
-        iterations: 0,
-    }
 }
