@@ -249,6 +249,25 @@ impl PhaseSystem<'_> {
     }
 }
 
+/// Translate a state along the ground by `dx`: the hip's x and every contact anchor.
+fn shift_x(state: &mut FullState, x_h: usize, dx: f64) {
+    if dx == 0.0 {
+        return;
+    }
+    if let Some(x) = state.q.get_mut(x_h) {
+        *x += dx;
+    }
+    for c in &mut state.hybrid.contact {
+        match c {
+            FootContact::Flat { heel: a }
+            | FootContact::Heel { at: a }
+            | FootContact::Toe { at: a }
+            | FootContact::Point { at: a } => a[0] += dx,
+            FootContact::Air => {}
+        }
+    }
+}
+
 fn height(w: &Walker, p: Point, q: &[f64]) -> f64 {
     w.position(p, q).map(|v| v[1]).unwrap_or(f64::NAN)
 }
@@ -339,6 +358,14 @@ impl Simulator {
     }
 
     /// Simulate up to `steps` steps from `start`; stops early at a failure.
+    ///
+    /// Long walks: after each step the integrated state is re-originated (see
+    /// [`Simulator::reoriginate`]), so positions stay of the order of a step length however
+    /// far the walker goes and the absolute tolerances (constraint projection, integrator
+    /// `atol`) keep their meaning. The walked distance is accumulated on the side: the samples
+    /// and `final_state` are reported in the ground frame of `start`, as without the shift.
+    /// `start` itself is re-originated first (a no-op for a state built at the section), so a
+    /// walk can be continued from a far `final_state`.
     pub fn simulate(&self, start: &FullState, steps: usize) -> Result<Simulation, PhaseError> {
         self.check_state(start)?;
         let mut sim = Simulation {
@@ -346,22 +373,63 @@ impl Simulator {
             samples: Vec::new(),
             final_state: None,
         };
+        let x_h = self.walker.coords().x_h;
         let mut state = start.clone();
+        let mut offset = self.reoriginate(&mut state);
         for k in 0..steps {
             let want = self.config.sim.sample_dt > 0.0;
+            let first = sim.samples.len();
             let (rec, next) =
                 self.step_inner(&state, k, if want { Some(&mut sim.samples) } else { None });
+            for s in &mut sim.samples[first..] {
+                s.q[x_h] += offset;
+            }
             let failed = rec.failure.is_some();
             sim.steps.push(rec);
             match next {
-                Some(s) if !failed => {
-                    sim.final_state = Some(s.clone());
+                Some(mut s) if !failed => {
+                    let mut absolute = s.clone();
+                    shift_x(&mut absolute, x_h, offset);
+                    sim.final_state = Some(absolute);
+                    offset += self.reoriginate(&mut s);
                     state = s;
                 }
                 _ => break,
             }
         }
         Ok(sim)
+    }
+
+    /// Move the ground frame of `state` along the ground so that its stance ankle (leg 1) is
+    /// at `x = 0`: the hip's `x_h` and every contact anchor are shifted by the same `-dx`;
+    /// returns `dx`, m. On level or sloped ground the dynamics are invariant under this
+    /// translation (the potential changes by a constant, the constraints are differences of
+    /// positions), so only rounding changes: at `|x| ~ 5000 l` rounding alone exceeds the
+    /// projection's absolute tolerance (issue 14).
+    ///
+    /// `dx` is read off the stance foot's ground anchor where it has one (a flat foot: its
+    /// heel anchor plus the heel length; a point foot: its anchor), else off the ankle's
+    /// position. A state built at the section ([`Simulator::state_from_section`]) is already
+    /// there: `dx` is exactly 0 and the state is untouched, bit for bit. A state whose ankle
+    /// cannot be placed is left unchanged (`dx = 0`).
+    pub fn reoriginate(&self, state: &mut FullState) -> f64 {
+        let x_h = self.walker.coords().x_h;
+        if state.q.len() != self.walker.dof() {
+            return 0.0;
+        }
+        let dx = match state.hybrid.contact[0] {
+            FootContact::Flat { heel } => heel[0] + self.walker.params().foot.heel,
+            FootContact::Point { at } => at[0],
+            _ => match self.walker.position(Point::Ankle(Leg::One), &state.q) {
+                Ok(p) => p[0],
+                Err(_) => return 0.0,
+            },
+        };
+        if !dx.is_finite() {
+            return 0.0;
+        }
+        shift_x(state, x_h, -dx);
+        dx
     }
 
     /// One step from `state` (at a section or anywhere): its record and, unless it failed, the
