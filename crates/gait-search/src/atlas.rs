@@ -16,6 +16,7 @@ use contact_phases::WalkerConfig;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use crate::checkpoint::Provenance;
 use crate::continuation::{branch_point, solve_at, BranchPoint};
 use crate::grid::Shard;
 use crate::map::StepMap;
@@ -91,6 +92,9 @@ pub struct Atlas {
     pub ties: Vec<String>,
     /// The shard held (`None`: all of it).
     pub shard: Option<Shard>,
+    /// Which run computed it (set by the CLI; checked by `merge`), if known.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub provenance: Option<Provenance>,
     /// The points, by index.
     #[serde(skip)]
     pub points: Vec<AtlasPoint>,
@@ -232,6 +236,24 @@ pub fn compute_atlas(
     shard: Option<Shard>,
     progress: &(dyn Fn(usize) + Sync),
 ) -> Result<Atlas, AtlasError> {
+    compute_atlas_resuming(base, spec, shard, Vec::new(), &|_| {}, progress)
+}
+
+/// [`compute_atlas`] continuing a checkpointed run: the rows whose points are all in `done`
+/// (read back from a partial file, [`parse_row`]) are taken as they are, the other rows of the
+/// shard are computed whole (a row's points seed each other, so a row is the unit), each
+/// handed to `finished` as soon as it is done (from any thread). Rows are independent, so the
+/// result is the same, bit for bit, as an uninterrupted run's. Points of a row left
+/// incomplete (a torn write) are dropped and the row recomputed; a point of `done` that is
+/// not a grid point of this shard is refused.
+pub fn compute_atlas_resuming(
+    base: &WalkerConfig,
+    spec: &AtlasSpec,
+    shard: Option<Shard>,
+    done: Vec<AtlasPoint>,
+    finished: &(dyn Fn(&[AtlasPoint]) + Sync),
+    progress: &(dyn Fn(usize) + Sync),
+) -> Result<Atlas, AtlasError> {
     if spec.axes.is_empty() || spec.axes.len() > 2 {
         return Err(AtlasError::Spec(format!(
             "{} axes (1 or 2)",
@@ -249,26 +271,64 @@ pub fn compute_atlas(
     }
     let rows = spec.axes[0].values.len();
     let cols = spec.axes.get(1).map_or(1, |a| a.values.len());
-    let done = AtomicUsize::new(0);
-    let row_ids: Vec<usize> = (0..rows)
-        .filter(|&i| shard.is_none_or(|s| s.owns(i)))
+    let value = |i: usize, j: usize| {
+        let a = spec.axes[0].values[i];
+        (a, spec.axes.get(1).map_or(a, |ax| ax.values[j]))
+    };
+    let mut have: Vec<Vec<Option<AtlasPoint>>> = vec![vec![None; cols]; rows];
+    for p in done {
+        let fits = p.i < rows
+            && p.j < cols
+            && p.index == p.i * cols + p.j
+            && shard.is_none_or(|s| s.owns(p.i))
+            && {
+                let (a, b) = value(p.i, p.j);
+                p.a.to_bits() == a.to_bits() && p.b.to_bits() == b.to_bits()
+            };
+        if !fits {
+            return Err(AtlasError::Spec(format!(
+                "checkpointed point {} ({}, {}) at ({}, {}) is not a grid point of this run",
+                p.index, p.i, p.j, p.a, p.b
+            )));
+        }
+        let (i, j) = (p.i, p.j);
+        match &have[i][j] {
+            Some(old) if *old != p => {
+                return Err(AtlasError::Spec(format!(
+                    "checkpointed point {} given twice, with different results",
+                    p.index
+                )))
+            }
+            _ => have[i][j] = Some(p),
+        }
+    }
+    let mut kept: Vec<Option<Vec<AtlasPoint>>> = have
+        .into_iter()
+        .map(|r| r.into_iter().collect::<Option<Vec<_>>>())
         .collect();
-    let chunks: Vec<Vec<AtlasPoint>> = row_ids
+    let count = AtomicUsize::new(0);
+    let row_ids: Vec<usize> = (0..rows)
+        .filter(|&i| shard.is_none_or(|s| s.owns(i)) && kept[i].is_none())
+        .collect();
+    let chunks: Vec<(usize, Vec<AtlasPoint>)> = row_ids
         .par_iter()
         .map(|&i| {
-            let a = spec.axes[0].values[i];
             let mut row = Vec::with_capacity(cols);
             let mut prev: Option<Vec<f64>> = None;
             for j in 0..cols {
-                let b = spec.axes.get(1).map_or(a, |ax| ax.values[j]);
+                let (a, b) = value(i, j);
                 let pt = seek(base, spec, (i * cols + j, i, j, a, b), prev.as_deref());
                 prev = pt.found.then(|| pt.z.clone());
-                progress(done.fetch_add(1, Ordering::Relaxed) + 1);
+                progress(count.fetch_add(1, Ordering::Relaxed) + 1);
                 row.push(pt);
             }
-            row
+            finished(&row);
+            (i, row)
         })
         .collect();
+    for (i, row) in chunks {
+        kept[i] = Some(row);
+    }
     Ok(Atlas {
         axes: spec.axes.clone(),
         ties: spec
@@ -277,7 +337,99 @@ pub fn compute_atlas(
             .map(|t| format!("{} = {} * {} + {}", t.target, t.factor, t.source, t.offset))
             .collect(),
         shard,
-        points: chunks.into_iter().flatten().collect(),
+        provenance: None,
+        points: kept
+            .into_iter()
+            .enumerate()
+            .filter(|(i, _)| shard.is_none_or(|s| s.owns(*i)))
+            .flat_map(|(_, r)| r.unwrap_or_default())
+            .collect(),
+    })
+}
+
+/// The gait labels an atlas point can hold: `none` (no fixed point), `1`..`5`, `other`.
+pub const GAIT_NAMES: [&str; 7] = ["none", "1", "2", "3", "4", "5", "other"];
+
+/// One point as a line of `<name>.csv` (without the newline; `z` semicolon separated, commas
+/// and newlines of the note replaced by `;`).
+pub fn row(p: &AtlasPoint) -> String {
+    let z =
+        p.z.iter()
+            .map(|v| v.to_string())
+            .collect::<Vec<_>>()
+            .join(";");
+    let note = p.note.replace([',', '\n'], ";");
+    format!(
+        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+        p.index,
+        p.i,
+        p.j,
+        p.a,
+        p.b,
+        p.found,
+        p.gait,
+        p.stable,
+        p.max_multiplier,
+        p.velocity,
+        p.specific_resistance,
+        p.step_length,
+        p.step_time,
+        z,
+        note
+    )
+}
+
+/// Read a line of `<name>.csv` (or of a partial file) back: the inverse of [`row`]. The gait
+/// must be one of [`GAIT_NAMES`], `none` exactly when no fixed point was found.
+pub fn parse_row(line: &str) -> Result<AtlasPoint, String> {
+    let f: Vec<&str> = line.splitn(15, ',').collect();
+    if f.len() != 15 {
+        return Err(format!("{} fields, expected 15", f.len()));
+    }
+    let u = |s: &str| {
+        s.parse::<usize>()
+            .map_err(|_| format!("`{s}` is not a count"))
+    };
+    let x = |s: &str| {
+        s.parse::<f64>()
+            .map_err(|_| format!("`{s}` is not a number"))
+    };
+    let bo = |s: &str| {
+        s.parse::<bool>()
+            .map_err(|_| format!("`{s}` is not true or false"))
+    };
+    let z = if f[13].is_empty() {
+        vec![]
+    } else {
+        f[13].split(';').map(x).collect::<Result<Vec<_>, _>>()?
+    };
+    let found = bo(f[5])?;
+    let gait = f[6];
+    if !GAIT_NAMES.contains(&gait) {
+        return Err(format!(
+            "gait `{gait}` is not one of {}",
+            GAIT_NAMES.join(", ")
+        ));
+    }
+    if found == (gait == "none") {
+        return Err(format!("gait `{gait}` with found = {found}"));
+    }
+    Ok(AtlasPoint {
+        index: u(f[0])?,
+        i: u(f[1])?,
+        j: u(f[2])?,
+        a: x(f[3])?,
+        b: x(f[4])?,
+        found,
+        gait: gait.to_string(),
+        stable: bo(f[7])?,
+        max_multiplier: x(f[8])?,
+        velocity: x(f[9])?,
+        specific_resistance: x(f[10])?,
+        step_length: x(f[11])?,
+        step_time: x(f[12])?,
+        z,
+        note: f[14].to_string(),
     })
 }
 
@@ -289,30 +441,8 @@ impl Atlas {
         let mut s = String::from(HEADER);
         s.push('\n');
         for p in &self.points {
-            let z =
-                p.z.iter()
-                    .map(|v| v.to_string())
-                    .collect::<Vec<_>>()
-                    .join(";");
-            let note = p.note.replace([',', '\n'], ";");
-            s.push_str(&format!(
-                "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
-                p.index,
-                p.i,
-                p.j,
-                p.a,
-                p.b,
-                p.found,
-                p.gait,
-                p.stable,
-                p.max_multiplier,
-                p.velocity,
-                p.specific_resistance,
-                p.step_length,
-                p.step_time,
-                z,
-                note
-            ));
+            s.push_str(&row(p));
+            s.push('\n');
         }
         s
     }
@@ -337,66 +467,87 @@ impl Atlas {
         let csv = dir.join(format!("{name}.csv"));
         let text = std::fs::read_to_string(&csv).map_err(|e| io(&csv, e.to_string()))?;
         for (n, line) in text.lines().enumerate().skip(1) {
-            let f: Vec<&str> = line.splitn(15, ',').collect();
-            let bad = || io(&csv, format!("line {}: malformed", n + 1));
-            if f.len() != 15 {
-                return Err(bad());
-            }
-            let u = |s: &str| s.parse::<usize>().map_err(|_| bad());
-            let x = |s: &str| s.parse::<f64>().map_err(|_| bad());
-            let bo = |s: &str| s.parse::<bool>().map_err(|_| bad());
-            let z = if f[13].is_empty() {
-                vec![]
-            } else {
-                f[13].split(';').map(x).collect::<Result<Vec<_>, _>>()?
-            };
-            atlas.points.push(AtlasPoint {
-                index: u(f[0])?,
-                i: u(f[1])?,
-                j: u(f[2])?,
-                a: x(f[3])?,
-                b: x(f[4])?,
-                found: bo(f[5])?,
-                gait: f[6].to_string(),
-                stable: bo(f[7])?,
-                max_multiplier: x(f[8])?,
-                velocity: x(f[9])?,
-                specific_resistance: x(f[10])?,
-                step_length: x(f[11])?,
-                step_time: x(f[12])?,
-                z,
-                note: f[14].to_string(),
-            });
+            let p =
+                parse_row(line).map_err(|e| io(&csv, format!("line {}: malformed: {e}", n + 1)))?;
+            atlas.points.push(p);
         }
         Ok(atlas)
     }
 
     /// Join shards into the unsharded atlas.
     pub fn merge(parts: Vec<Atlas>) -> Result<Atlas, AtlasError> {
-        let first = parts
+        Atlas::merge_labelled(
+            parts
+                .into_iter()
+                .enumerate()
+                .map(|(k, a)| (format!("part {}", k + 1), a))
+                .collect(),
+        )
+    }
+
+    /// [`Atlas::merge`] of parts labelled by where they come from (e.g. their directories),
+    /// the label of the offending part named in every refusal. Checked: the same axes, ties
+    /// and provenance (the same run), the same shard count, each shard once and none missing,
+    /// each point a grid point of its own shard's rows.
+    pub fn merge_labelled(parts: Vec<(String, Atlas)>) -> Result<Atlas, AtlasError> {
+        let (first_label, first) = parts
             .first()
             .ok_or_else(|| AtlasError::Merge("nothing to merge".into()))?
             .clone();
         let n = first.shard.map_or(1, |s| s.n);
-        let mut seen = vec![false; n];
+        let mut seen: Vec<Option<String>> = vec![None; n];
+        let rows = first.axes.first().map_or(0, |a| a.values.len());
+        let cols = first.axes.get(1).map_or(1, |a| a.values.len());
         let mut points = Vec::new();
-        for p in parts {
+        for (label, p) in parts {
+            let bad = |what: String| Err(AtlasError::Merge(format!("{label}: {what}")));
             if p.axes != first.axes || p.ties != first.ties {
-                return Err(AtlasError::Merge(
-                    "the shards come from different grids".into(),
+                return bad(format!("another grid than {first_label}'s"));
+            }
+            if p.provenance != first.provenance {
+                let name = |q: &Option<Provenance>| {
+                    q.as_ref()
+                        .map_or("unknown".to_string(), |q| format!("{} {}", q.kind, q.spec))
+                };
+                return bad(format!(
+                    "from another run (spec {}) than {first_label} (spec {})",
+                    name(&p.provenance),
+                    name(&first.provenance)
                 ));
             }
-            let k = match p.shard {
-                Some(s) if s.n == n => s.k,
-                None if n == 1 => 1,
-                _ => return Err(AtlasError::Merge("shards of different counts".into())),
+            let shard = match p.shard {
+                Some(s) if s.n == n => s,
+                None if n == 1 => Shard { k: 1, n: 1 },
+                _ => {
+                    return bad(format!(
+                        "shard {} where {first_label} is one of {n}",
+                        p.shard
+                            .map_or("none (a whole grid)".into(), |s| s.to_string())
+                    ))
+                }
             };
-            if std::mem::replace(&mut seen[k - 1], true) {
-                return Err(AtlasError::Merge(format!("shard {k}/{n} given twice")));
+            if let Some(other) = &seen[shard.k - 1] {
+                return bad(format!("shard {shard} given twice (also {other})"));
+            }
+            seen[shard.k - 1] = Some(label.clone());
+            for q in &p.points {
+                let fits = q.i < rows
+                    && q.j < cols
+                    && q.index == q.i * cols + q.j
+                    && shard.owns(q.i)
+                    && q.a.to_bits() == first.axes[0].values[q.i].to_bits()
+                    && q.b.to_bits()
+                        == first.axes.get(1).map_or(q.a, |ax| ax.values[q.j]).to_bits();
+                if !fits {
+                    return bad(format!(
+                        "point {} ({}, {}) at ({}, {}) is not a grid point of shard {shard}",
+                        q.index, q.i, q.j, q.a, q.b
+                    ));
+                }
             }
             points.extend(p.points);
         }
-        if let Some(k) = seen.iter().position(|s| !s) {
+        if let Some(k) = seen.iter().position(|s| s.is_none()) {
             return Err(AtlasError::Merge(format!("shard {}/{n} is missing", k + 1)));
         }
         points.sort_by_key(|p| p.index);

@@ -15,6 +15,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use crate::checkpoint::Provenance;
 use crate::grid::{linspace, Shard};
 use crate::map::StepMap;
 
@@ -94,6 +95,9 @@ pub struct Basin {
     pub z_star: Vec<f64>,
     /// The shard this holds (`None`: the whole grid).
     pub shard: Option<Shard>,
+    /// Which run computed it (set by the CLI; checked by `merge`), if known.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub provenance: Option<Provenance>,
     /// The cells, by index.
     #[serde(skip)]
     pub cells: Vec<Cell>,
@@ -198,38 +202,192 @@ pub fn compute_basin<M: StepMap + ?Sized>(
     shard: Option<Shard>,
     progress: &(dyn Fn(usize) + Sync),
 ) -> Result<Basin, BasinError> {
+    compute_basin_resuming(map, z_star, spec, shard, Vec::new(), &|_| {}, progress)
+}
+
+/// [`compute_basin`] continuing a checkpointed run: the cells in `done` (read back from a
+/// partial file, [`parse_row`]) are taken as they are, only the missing grid points of the
+/// shard are computed, each handed to `finished` as soon as it is (from any thread, e.g. to
+/// append it to the partial file). Every cell is computed on its own, so the result is the
+/// same, bit for bit, as an uninterrupted run's. A cell of `done` that is not a grid point of
+/// this shard (index, `i`, `j` or coordinates differ) is refused.
+pub fn compute_basin_resuming<M: StepMap + ?Sized>(
+    map: &M,
+    z_star: &[f64],
+    spec: &BasinSpec,
+    shard: Option<Shard>,
+    done: Vec<Cell>,
+    finished: &(dyn Fn(&Cell) + Sync),
+    progress: &(dyn Fn(usize) + Sync),
+) -> Result<Basin, BasinError> {
     spec.validate(map.dim(), z_star)?;
     let va = linspace(spec.lo[0], spec.hi[0], spec.n[0]);
     let vb = linspace(spec.lo[1], spec.hi[1], spec.n[1]);
+    let grid_cell = |index: usize| {
+        let (i, j) = (index / spec.n[1], index % spec.n[1]);
+        (i, j, va[i], vb[j])
+    };
+    let mut have: Vec<Option<Cell>> = vec![None; spec.len()];
+    for c in done {
+        let owned = c.index < spec.len() && shard.is_none_or(|s| s.owns(c.index));
+        let fits = owned && {
+            let (i, j, a, b) = grid_cell(c.index);
+            c.i == i && c.j == j && c.a.to_bits() == a.to_bits() && c.b.to_bits() == b.to_bits()
+        };
+        if !fits {
+            return Err(BasinError::Spec(format!(
+                "checkpointed cell {} ({}, {}) at ({}, {}) is not a grid point of this run",
+                c.index, c.i, c.j, c.a, c.b
+            )));
+        }
+        match &have[c.index] {
+            Some(old) if *old != c => {
+                return Err(BasinError::Spec(format!(
+                    "checkpointed cell {} given twice, with different outcomes",
+                    c.index
+                )))
+            }
+            _ => {
+                let k = c.index;
+                have[k] = Some(c);
+            }
+        }
+    }
     let indices: Vec<usize> = (0..spec.len())
-        .filter(|&i| shard.is_none_or(|s| s.owns(i)))
+        .filter(|&i| shard.is_none_or(|s| s.owns(i)) && have[i].is_none())
         .collect();
-    let done = AtomicUsize::new(0);
-    let cells: Vec<Cell> = indices
+    let count = AtomicUsize::new(0);
+    let fresh: Vec<Cell> = indices
         .par_iter()
         .map(|&index| {
-            let (i, j) = (index / spec.n[1], index % spec.n[1]);
+            let (i, j, a, b) = grid_cell(index);
             let mut z0 = z_star.to_vec();
-            z0[spec.axes[0]] = va[i];
-            z0[spec.axes[1]] = vb[j];
+            z0[spec.axes[0]] = a;
+            z0[spec.axes[1]] = b;
             let outcome = iterate_to(map, &z0, z_star, spec.max_steps, spec.tol);
-            progress(done.fetch_add(1, Ordering::Relaxed) + 1);
-            Cell {
+            let cell = Cell {
                 index,
                 i,
                 j,
-                a: va[i],
-                b: vb[j],
+                a,
+                b,
                 outcome,
-            }
+            };
+            finished(&cell);
+            progress(count.fetch_add(1, Ordering::Relaxed) + 1);
+            cell
         })
         .collect();
+    for c in fresh {
+        let k = c.index;
+        have[k] = Some(c);
+    }
     Ok(Basin {
         spec: spec.clone(),
         names: map.names(),
         z_star: z_star.to_vec(),
         shard,
-        cells,
+        provenance: None,
+        cells: have.into_iter().flatten().collect(),
+    })
+}
+
+/// The outcome classes a basin can hold: `converged`, `other`, and the failure kinds of
+/// [`crate::MapFailure::kind_name`].
+pub fn outcome_classes() -> Vec<&'static str> {
+    use contact_phases::FailureKind as F;
+    // Exhaustive on purpose: a new failure kind must be added to the list below.
+    let all = |k: F| match k {
+        F::Fall
+        | F::Running
+        | F::ShankRelease
+        | F::Stopped
+        | F::StepTime
+        | F::TooManyEvents
+        | F::Complementarity
+        | F::Numerical => k.name(),
+    };
+    let mut v = vec![
+        "converged",
+        "other",
+        "dimension",
+        "non-finite",
+        "invalid-state",
+        "section-changed",
+    ];
+    v.extend(
+        [
+            F::Fall,
+            F::Running,
+            F::ShankRelease,
+            F::Stopped,
+            F::StepTime,
+            F::TooManyEvents,
+            F::Complementarity,
+            F::Numerical,
+        ]
+        .map(all),
+    );
+    v
+}
+
+/// One cell as a line of `basin.csv` (without the newline); `max_steps` is written as the
+/// steps of an `other` cell.
+pub fn row(c: &Cell, max_steps: usize) -> String {
+    let steps = match &c.outcome {
+        CellOutcome::Converged { steps } => *steps,
+        CellOutcome::Failed { step, .. } => *step,
+        CellOutcome::Other => max_steps,
+    };
+    format!(
+        "{},{},{},{},{},{},{}",
+        c.index,
+        c.i,
+        c.j,
+        c.a,
+        c.b,
+        c.outcome.class(),
+        steps
+    )
+}
+
+/// Read a line of `basin.csv` (or of a partial file) back: the inverse of [`row`]. The
+/// outcome must be one of [`outcome_classes`].
+pub fn parse_row(line: &str) -> Result<Cell, String> {
+    let f: Vec<&str> = line.split(',').collect();
+    if f.len() != 7 {
+        return Err(format!("{} fields, expected 7", f.len()));
+    }
+    let p = |s: &str| {
+        s.parse::<usize>()
+            .map_err(|_| format!("`{s}` is not a count"))
+    };
+    let x = |s: &str| {
+        s.parse::<f64>()
+            .map_err(|_| format!("`{s}` is not a number"))
+    };
+    let steps = p(f[6])?;
+    let outcome = match f[5] {
+        "converged" => CellOutcome::Converged { steps },
+        "other" => CellOutcome::Other,
+        kind if outcome_classes().contains(&kind) => CellOutcome::Failed {
+            kind: kind.to_string(),
+            step: steps,
+        },
+        kind => {
+            return Err(format!(
+                "outcome `{kind}` is not one of {}",
+                outcome_classes().join(", ")
+            ))
+        }
+    };
+    Ok(Cell {
+        index: p(f[0])?,
+        i: p(f[1])?,
+        j: p(f[2])?,
+        a: x(f[3])?,
+        b: x(f[4])?,
+        outcome,
     })
 }
 
@@ -275,21 +433,8 @@ impl Basin {
             .unwrap_or_default();
         let mut s = format!("index,i,j,{a},{b},outcome,steps\n");
         for c in &self.cells {
-            let steps = match &c.outcome {
-                CellOutcome::Converged { steps } => *steps,
-                CellOutcome::Failed { step, .. } => *step,
-                CellOutcome::Other => self.spec.max_steps,
-            };
-            s.push_str(&format!(
-                "{},{},{},{},{},{},{}\n",
-                c.index,
-                c.i,
-                c.j,
-                c.a,
-                c.b,
-                c.outcome.class(),
-                steps
-            ));
+            s.push_str(&row(c, self.spec.max_steps));
+            s.push('\n');
         }
         s
     }
@@ -314,30 +459,9 @@ impl Basin {
         let csv = dir.join("basin.csv");
         let text = std::fs::read_to_string(&csv).map_err(|e| io(&csv, e.to_string()))?;
         for (n, line) in text.lines().enumerate().skip(1) {
-            let f: Vec<&str> = line.split(',').collect();
-            let bad = || io(&csv, format!("line {}: malformed", n + 1));
-            if f.len() != 7 {
-                return Err(bad());
-            }
-            let p = |s: &str| s.parse::<usize>().map_err(|_| bad());
-            let x = |s: &str| s.parse::<f64>().map_err(|_| bad());
-            let steps = p(f[6])?;
-            let outcome = match f[5] {
-                "converged" => CellOutcome::Converged { steps },
-                "other" => CellOutcome::Other,
-                kind => CellOutcome::Failed {
-                    kind: kind.to_string(),
-                    step: steps,
-                },
-            };
-            b.cells.push(Cell {
-                index: p(f[0])?,
-                i: p(f[1])?,
-                j: p(f[2])?,
-                a: x(f[3])?,
-                b: x(f[4])?,
-                outcome,
-            });
+            let cell =
+                parse_row(line).map_err(|e| io(&csv, format!("line {}: malformed: {e}", n + 1)))?;
+            b.cells.push(cell);
         }
         Ok(b)
     }
@@ -345,30 +469,80 @@ impl Basin {
     /// Join shard results into the unsharded basin: same specification, fixed point and shard
     /// count, each shard once, every grid point exactly once.
     pub fn merge(parts: Vec<Basin>) -> Result<Basin, BasinError> {
-        let first = parts
+        Basin::merge_labelled(
+            parts
+                .into_iter()
+                .enumerate()
+                .map(|(k, b)| (format!("part {}", k + 1), b))
+                .collect(),
+        )
+    }
+
+    /// [`Basin::merge`] of parts labelled by where they come from (e.g. their directories),
+    /// the label of the offending part named in every refusal. Checked: the same
+    /// specification, fixed point, coordinate names and provenance (the same run), the same
+    /// shard count, each shard once and none missing, and each cell a grid point of its own
+    /// shard (index, `i`, `j` and coordinates).
+    pub fn merge_labelled(parts: Vec<(String, Basin)>) -> Result<Basin, BasinError> {
+        let (first_label, first) = parts
             .first()
             .ok_or_else(|| BasinError::Merge("nothing to merge".into()))?
             .clone();
         let n = first.shard.map_or(1, |s| s.n);
-        let mut seen = vec![false; n];
+        let mut seen: Vec<Option<String>> = vec![None; n];
+        let va = linspace(first.spec.lo[0], first.spec.hi[0], first.spec.n[0]);
+        let vb = linspace(first.spec.lo[1], first.spec.hi[1], first.spec.n[1]);
         let mut cells = Vec::new();
-        for p in parts {
+        for (label, p) in parts {
+            let bad = |what: String| Err(BasinError::Merge(format!("{label}: {what}")));
             if p.spec != first.spec || p.z_star != first.z_star || p.names != first.names {
-                return Err(BasinError::Merge(
-                    "the shards come from different specifications or fixed points".into(),
+                return bad(format!(
+                    "another specification or fixed point than {first_label}'s"
                 ));
             }
-            let k = match p.shard {
-                Some(s) if s.n == n => s.k,
-                None if n == 1 => 1,
-                _ => return Err(BasinError::Merge("shards of different counts".into())),
+            if p.provenance != first.provenance {
+                let name = |q: &Option<Provenance>| {
+                    q.as_ref()
+                        .map_or("unknown".to_string(), |q| format!("{} {}", q.kind, q.spec))
+                };
+                return bad(format!(
+                    "from another run (spec {}) than {first_label} (spec {})",
+                    name(&p.provenance),
+                    name(&first.provenance)
+                ));
+            }
+            let shard = match p.shard {
+                Some(s) if s.n == n => s,
+                None if n == 1 => Shard { k: 1, n: 1 },
+                _ => {
+                    return bad(format!(
+                        "shard {} where {first_label} is one of {n}",
+                        p.shard
+                            .map_or("none (a whole grid)".into(), |s| s.to_string())
+                    ))
+                }
             };
-            if std::mem::replace(&mut seen[k - 1], true) {
-                return Err(BasinError::Merge(format!("shard {k}/{n} given twice")));
+            if let Some(other) = &seen[shard.k - 1] {
+                return bad(format!("shard {shard} given twice (also {other})"));
+            }
+            seen[shard.k - 1] = Some(label.clone());
+            for c in &p.cells {
+                let fits = c.index < first.spec.len()
+                    && shard.owns(c.index)
+                    && c.i == c.index / first.spec.n[1]
+                    && c.j == c.index % first.spec.n[1]
+                    && c.a.to_bits() == va[c.i].to_bits()
+                    && c.b.to_bits() == vb[c.j].to_bits();
+                if !fits {
+                    return bad(format!(
+                        "cell {} ({}, {}) at ({}, {}) is not a grid point of shard {shard}",
+                        c.index, c.i, c.j, c.a, c.b
+                    ));
+                }
             }
             cells.extend(p.cells);
         }
-        if let Some(k) = seen.iter().position(|s| !s) {
+        if let Some(k) = seen.iter().position(|s| s.is_none()) {
             return Err(BasinError::Merge(format!("shard {}/{n} is missing", k + 1)));
         }
         cells.sort_by_key(|c| c.index);

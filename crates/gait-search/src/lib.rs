@@ -23,7 +23,8 @@
 //! - [`continuation`]: fixed points continued along a configuration field ([`params`]: fields
 //!   by path, ties between them); [`basin`]: basin-of-attraction slices; [`atlas`]: gait maps
 //!   over two fields and sweeps over one; [`grid`]: shards `K/N` for running them as job
-//!   arrays and merging the parts bit for bit.
+//!   arrays and merging the parts bit for bit; [`checkpoint`]: their finished points on disk
+//!   as they finish, to resume a killed run to exactly the uninterrupted result.
 //!
 //! Every result is deterministic: no randomness, parallel loops only over independent items
 //! collected in order, so the same inputs give the same bits whatever the thread count.
@@ -49,6 +50,7 @@
 pub mod actuation;
 pub mod atlas;
 pub mod basin;
+pub mod checkpoint;
 pub mod compass;
 pub mod continuation;
 pub mod floquet;
