@@ -5,8 +5,9 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use contact_phases::{ContactKind, SectionEvent, WalkerConfig};
-use gait_search::atlas::{compute_atlas, Atlas, AtlasSpec, Axis};
-use gait_search::basin::{compute_basin, Basin, BasinSpec};
+use gait_search::atlas::{compute_atlas_resuming, Atlas, AtlasPoint, AtlasSpec, Axis};
+use gait_search::basin::{compute_basin_resuming, Basin, BasinSpec, Cell};
+use gait_search::checkpoint::{self, fingerprint, Header, Partial, Provenance};
 use gait_search::continuation::{continue_branch, Branch, ContinuationSpec};
 use gait_search::grid::{linspace, Shard};
 use gait_search::params::Tie;
@@ -398,6 +399,10 @@ pub struct BasinArgs {
     /// Only this slice of the grid: K/N.
     #[arg(long)]
     shard: Option<String>,
+    /// Continue the run checkpointed in `--out` (`basin.partial`, same command): compute only
+    /// the missing points.
+    #[arg(long)]
+    resume: bool,
     /// Output directory.
     #[arg(long, default_value = "out/basin")]
     out: PathBuf,
@@ -492,23 +497,49 @@ pub fn basin(args: &BasinArgs) -> Result<String, UserError> {
         tol: args.conv_tol,
     };
     let sh = shard(&args.shard)?;
+    spec.validate(coarse.map().dim(), z).map_err(user)?;
     let total = (0..spec.len())
         .filter(|&i| sh.is_none_or(|s| s.owns(i)))
         .count();
-    let pb = progress_bar(total, "basin");
+    // The run's identity: the coarse map (walker, configuration, tolerances), z*, the grid.
+    let prov = Provenance {
+        kind: "basin".into(),
+        spec: fingerprint(&format!(
+            "basin\n{}\n{:?}\n{:?}",
+            subject_text(&coarse),
+            z,
+            spec
+        )),
+    };
+    let header = Header::new(&prov, sh, total, &command_line());
+    let Some((partial, lines)) = open_checkpoint(&args.out, "basin", &header, args.resume)? else {
+        let b = Basin::read(&args.out).map_err(user)?;
+        return summarize_basin(&b, &args.out, args.json);
+    };
+    let done = parse_partial(&partial, &lines, gait_search::basin::parse_row)?;
+    let pb = progress_bar(total.saturating_sub(done.len()), "basin");
     let tick = |k: usize| {
         if let Some(p) = &pb {
             p.set_position(k as u64);
         }
     };
-    let b = compute_basin(coarse.map(), z, &spec, sh, &tick).map_err(user)?;
+    let stop = StopHook::from_env();
+    let max_steps = spec.max_steps;
+    let record = |c: &Cell| {
+        partial.append(&[gait_search::basin::row(c, max_steps)]);
+        stop.count(1);
+    };
+    let mut b =
+        compute_basin_resuming(coarse.map(), z, &spec, sh, done, &record, &tick).map_err(user)?;
     if let Some(p) = pb {
         p.finish_and_clear();
     }
+    b.provenance = Some(prov);
     b.write(&args.out).map_err(user)?;
     if b.shard.is_none() {
         basin_picture(&b, &args.out.join("basin"), &s.label())?;
     }
+    finish_checkpoint(&args.out, "basin", &partial)?;
     summarize_basin(&b, &args.out, args.json)
 }
 
@@ -629,6 +660,10 @@ pub struct AtlasArgs {
     /// Only this slice of the rows: K/N.
     #[arg(long)]
     shard: Option<String>,
+    /// Continue the run checkpointed in `--out` (`atlas.partial` or `sweep.partial`, same
+    /// command): compute only the missing rows.
+    #[arg(long)]
+    resume: bool,
     /// Output directory.
     #[arg(long, default_value = "out/atlas")]
     out: PathBuf,
@@ -663,23 +698,43 @@ fn run_atlas(args: &AtlasArgs, axes: Vec<Axis>, name: &str) -> Result<String, Us
         settle_steps: args.settle,
     };
     let sh = shard(&args.shard)?;
+    gait_search::atlas::check_atlas(&base, &spec).map_err(user)?;
     let rows = spec.axes[0].values.len();
     let cols = spec.axes.get(1).map_or(1, |a| a.values.len());
     let total = (0..rows).filter(|&i| sh.is_none_or(|s| s.owns(i))).count() * cols;
-    let pb = progress_bar(total, name);
+    // The run's identity: the base configuration (with --guess), axes, ties, options.
+    let prov = Provenance {
+        kind: name.into(),
+        spec: fingerprint(&format!("{name}\n{base:?}\n{spec:?}")),
+    };
+    let header = Header::new(&prov, sh, total, &command_line());
+    let Some((partial, lines)) = open_checkpoint(&args.out, name, &header, args.resume)? else {
+        let a = Atlas::read(&args.out, name).map_err(user)?;
+        return summarize_atlas(&a, &args.out, name, args.json);
+    };
+    let done = parse_partial(&partial, &lines, gait_search::atlas::parse_row)?;
+    let pb = progress_bar(total.saturating_sub(done.len()), name);
     let tick = |k: usize| {
         if let Some(p) = &pb {
             p.set_position(k as u64);
         }
     };
-    let atlas = compute_atlas(&base, &spec, sh, &tick).map_err(user)?;
+    let stop = StopHook::from_env();
+    let record = |row: &[AtlasPoint]| {
+        let lines: Vec<String> = row.iter().map(gait_search::atlas::row).collect();
+        partial.append(&lines);
+        stop.count(lines.len());
+    };
+    let mut atlas = compute_atlas_resuming(&base, &spec, sh, done, &record, &tick).map_err(user)?;
     if let Some(p) = pb {
         p.finish_and_clear();
     }
+    atlas.provenance = Some(prov);
     atlas.write(&args.out, name).map_err(user)?;
     if atlas.shard.is_none() {
         atlas_picture(&atlas, &args.out.join(name), &label)?;
     }
+    finish_checkpoint(&args.out, name, &partial)?;
     summarize_atlas(&atlas, &args.out, name, args.json)
 }
 
@@ -986,39 +1041,271 @@ pub struct MergeArgs {
     out: PathBuf,
 }
 
-/// `biped merge`.
+/// `biped merge`: the shards are checked before anything is written (see `merge_inputs`).
 pub fn merge(args: &MergeArgs) -> Result<String, UserError> {
-    let first = &args.dirs[0];
-    if first.join("basin.json").exists() {
+    let name = merge_inputs(&args.dirs, &args.out)?;
+    let label = |d: &PathBuf| d.display().to_string();
+    if name == "basin" {
         let parts = args
             .dirs
             .iter()
-            .map(|d| Basin::read(d))
+            .map(|d| Basin::read(d).map(|b| (label(d), b)))
             .collect::<Result<Vec<_>, _>>()
             .map_err(user)?;
-        let b = Basin::merge(parts).map_err(user)?;
+        let b = Basin::merge_labelled(parts).map_err(user)?;
         b.write(&args.out).map_err(user)?;
         basin_picture(&b, &args.out.join("basin"), "merged")?;
+        checkpoint::finish(&args.out, name).map_err(user)?;
         return summarize_basin(&b, &args.out, false);
     }
-    for name in ["atlas", "sweep"] {
-        if first.join(format!("{name}.json")).exists() {
-            let parts = args
-                .dirs
-                .iter()
-                .map(|d| Atlas::read(d, name))
-                .collect::<Result<Vec<_>, _>>()
-                .map_err(user)?;
-            let a = Atlas::merge(parts).map_err(user)?;
-            a.write(&args.out, name).map_err(user)?;
-            atlas_picture(&a, &args.out.join(name), "merged")?;
-            return summarize_atlas(&a, &args.out, name, false);
+    let parts = args
+        .dirs
+        .iter()
+        .map(|d| Atlas::read(d, name).map(|a| (label(d), a)))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(user)?;
+    let a = Atlas::merge_labelled(parts).map_err(user)?;
+    a.write(&args.out, name).map_err(user)?;
+    atlas_picture(&a, &args.out.join(name), "merged")?;
+    checkpoint::finish(&args.out, name).map_err(user)?;
+    summarize_atlas(&a, &args.out, name, false)
+}
+
+/// The kind (`basin`, `atlas`, `sweep`) of the shard directories `dirs`, once they are checked
+/// to be finished results of one kind, and `out` none of them (by canonical path).
+fn merge_inputs(dirs: &[PathBuf], out: &Path) -> Result<&'static str, UserError> {
+    const KINDS: [&str; 3] = ["basin", "atlas", "sweep"];
+    let out_canon = canonical_target(out);
+    let mut kind: Option<(&'static str, &PathBuf)> = None;
+    for d in dirs {
+        let canon = std::fs::canonicalize(d)
+            .map_err(|e| UserError(format!("merge input {}: {e}", d.display())))?;
+        if !canon.is_dir() {
+            return Err(UserError(format!(
+                "merge input {}: not a directory",
+                d.display()
+            )));
+        }
+        if out_canon.as_ref() == Some(&canon) {
+            return Err(UserError(format!(
+                "--out {}: is the merge input {} (the merged result would overwrite it)",
+                out.display(),
+                d.display()
+            )));
+        }
+        if checkpoint::is_incomplete(d) {
+            return Err(UserError(format!(
+                "merge input {}: an unfinished run ({} marker): finish it with the same command \
+                 and --resume first",
+                d.display(),
+                checkpoint::INCOMPLETE
+            )));
+        }
+        let held: Vec<&'static str> = KINDS
+            .into_iter()
+            .filter(|k| d.join(format!("{k}.json")).is_file())
+            .collect();
+        match kind {
+            None => match held.as_slice() {
+                [k] => kind = Some((k, d)),
+                [] => {
+                    return Err(UserError(format!(
+                        "merge input {}: no basin.json, atlas.json or sweep.json",
+                        d.display()
+                    )))
+                }
+                many => {
+                    return Err(UserError(format!(
+                        "merge input {}: holds several kinds of result ({}): merge shard \
+                         directories of one kind",
+                        d.display(),
+                        many.join(", ")
+                    )))
+                }
+            },
+            Some((k, first)) if !held.contains(&k) => {
+                return Err(UserError(format!(
+                    "merge input {}: holds {}, not {} {k} like {}",
+                    d.display(),
+                    if held.is_empty() {
+                        "no basin, atlas or sweep".to_string()
+                    } else {
+                        held.iter()
+                            .map(|h| format!("{} {h}", article(h)))
+                            .collect::<Vec<_>>()
+                            .join(" and ")
+                    },
+                    article(k),
+                    first.display()
+                )))
+            }
+            Some(_) => {}
         }
     }
-    Err(UserError(format!(
-        "{}: no basin.json, atlas.json or sweep.json",
-        first.display()
-    )))
+    kind.map(|(k, _)| k)
+        .ok_or_else(|| UserError("merge: no input directories".into()))
+}
+
+fn article(kind: &str) -> &'static str {
+    if kind.starts_with('a') {
+        "an"
+    } else {
+        "a"
+    }
+}
+
+/// The canonical form of a path that may not exist yet: its longest existing ancestor
+/// canonicalized, the rest appended.
+fn canonical_target(p: &Path) -> Option<PathBuf> {
+    let mut rest = Vec::new();
+    let mut cur = if p.as_os_str().is_empty() {
+        PathBuf::from(".")
+    } else {
+        p.to_path_buf()
+    };
+    loop {
+        if let Ok(c) = std::fs::canonicalize(&cur) {
+            let mut c = c;
+            for part in rest.iter().rev() {
+                c.push(part);
+            }
+            return Some(c);
+        }
+        let name = cur.file_name()?.to_os_string();
+        rest.push(name);
+        cur = match cur.parent() {
+            Some(q) if !q.as_os_str().is_empty() => q.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+    }
+}
+
+/// What determines a subject's step map, as text for the run's fingerprint.
+fn subject_text(s: &Subject) -> String {
+    match s {
+        Subject::Simplest(m) => format!("{m:?}"),
+        Subject::Compass(m, _) => format!("{m:?}"),
+        Subject::Walker(m, cfg, _) => format!("{m:?}\n{cfg:?}"),
+        Subject::Section(m, cfg, _) => format!("{m:?}\n{cfg:?}"),
+    }
+}
+
+fn command_line() -> String {
+    std::env::args().collect::<Vec<_>>().join(" ")
+}
+
+/// The checkpoint of a grid run in `out`. Without `resume`: a fresh start (stale outputs of
+/// this kind removed, the `INCOMPLETE` marker and the partial file's header written). With
+/// `resume`: the partial file if its header is this run's (refused otherwise), or `None` if
+/// `out` holds this very run finished (its `<name>.json` has this provenance and shard), or a
+/// fresh start if `out` holds neither; a finished run of another specification is refused.
+fn open_checkpoint(
+    out: &Path,
+    name: &str,
+    header: &Header,
+    resume: bool,
+) -> Result<Option<(Partial, Vec<String>)>, UserError> {
+    let stale: Vec<String> = ["csv", "json", "png", "svg"]
+        .iter()
+        .map(|e| format!("{name}.{e}"))
+        .collect();
+    let stale: Vec<&str> = stale.iter().map(String::as_str).collect();
+    if resume {
+        if let Some(found) = checkpoint::resume(out, name, header).map_err(user)? {
+            return Ok(Some(found));
+        }
+        let json = out.join(format!("{name}.json"));
+        if json.exists() {
+            #[derive(serde::Deserialize)]
+            struct Finished {
+                #[serde(default)]
+                provenance: Option<Provenance>,
+                #[serde(default)]
+                shard: Option<Shard>,
+            }
+            let text = std::fs::read_to_string(&json)
+                .map_err(|e| UserError(format!("{}: {e}", json.display())))?;
+            let f: Finished = serde_json::from_str(&text)
+                .map_err(|e| UserError(format!("{}: {e}", json.display())))?;
+            let same = f.provenance.as_ref().is_some_and(|p| p.spec == header.spec)
+                && f.shard.map(|s| s.to_string()) == header.shard;
+            if same && !checkpoint::is_incomplete(out) {
+                return Ok(None);
+            }
+            return Err(UserError(format!(
+                "--resume: {} holds a finished {name} of another run (spec {}, shard {}), \
+                 not this one (spec {}, shard {}); remove it or run without --resume",
+                out.display(),
+                f.provenance.map_or("unknown".into(), |p| p.spec),
+                f.shard.map_or("none".into(), |s| s.to_string()),
+                header.spec,
+                header.shard.as_deref().unwrap_or("none")
+            )));
+        }
+    }
+    let p = checkpoint::start(out, name, header, &stale).map_err(user)?;
+    Ok(Some((p, Vec::new())))
+}
+
+/// The finished points of a partial file.
+fn parse_partial<T>(
+    partial: &Partial,
+    lines: &[String],
+    parse: impl Fn(&str) -> Result<T, String>,
+) -> Result<Vec<T>, UserError> {
+    lines
+        .iter()
+        .enumerate()
+        .map(|(k, l)| {
+            parse(l).map_err(|e| {
+                UserError(format!(
+                    "{}: line {}: {e}; remove it or run without --resume",
+                    partial.path().display(),
+                    k + 2
+                ))
+            })
+        })
+        .collect()
+}
+
+/// The final outputs are written: drop the marker and the partial file; report a checkpoint
+/// that could not be written (the result itself is complete).
+fn finish_checkpoint(out: &Path, name: &str, partial: &Partial) -> Result<(), UserError> {
+    if let Some(e) = partial.error() {
+        eprintln!("warning: the checkpoint could not be written ({e}); the result is complete");
+    }
+    checkpoint::finish(out, name).map_err(user)
+}
+
+/// A test hook standing in for a kill: with `BIPED_CHECKPOINT_STOP_AFTER=N` in the
+/// environment, a grid run exits (status 3) as soon as N points are in its partial file.
+struct StopHook {
+    after: Option<usize>,
+    written: std::sync::atomic::AtomicUsize,
+}
+
+impl StopHook {
+    fn from_env() -> Self {
+        StopHook {
+            after: std::env::var("BIPED_CHECKPOINT_STOP_AFTER")
+                .ok()
+                .and_then(|v| v.parse().ok()),
+            written: std::sync::atomic::AtomicUsize::new(0),
+        }
+    }
+
+    fn count(&self, n: usize) {
+        if let Some(after) = self.after {
+            let total = self
+                .written
+                .fetch_add(n, std::sync::atomic::Ordering::SeqCst)
+                + n;
+            if total >= after {
+                eprintln!("BIPED_CHECKPOINT_STOP_AFTER={after}: stopping after {total} points");
+                std::process::exit(3);
+            }
+        }
+    }
 }
 
 /// Arguments of `biped search-actuation`.

@@ -228,6 +228,27 @@ fn seek(
     none_point(index, i, j, a, b, last_err)
 }
 
+/// Check an atlas specification against its base configuration (1 or 2 axes of finite
+/// values, each a field of the configuration), as [`compute_atlas`] does before it starts.
+pub fn check_atlas(base: &WalkerConfig, spec: &AtlasSpec) -> Result<(), AtlasError> {
+    if spec.axes.is_empty() || spec.axes.len() > 2 {
+        return Err(AtlasError::Spec(format!(
+            "{} axes (1 or 2)",
+            spec.axes.len()
+        )));
+    }
+    for ax in &spec.axes {
+        if ax.values.is_empty() || ax.values.iter().any(|v| !v.is_finite()) {
+            return Err(AtlasError::Spec(format!(
+                "axis `{}` needs finite values",
+                ax.path
+            )));
+        }
+        crate::params::get(base, &ax.path).map_err(|e| AtlasError::Spec(e.to_string()))?;
+    }
+    Ok(())
+}
+
 /// Compute an atlas (or one shard of it: whole rows). `progress` gets the number of points
 /// done so far.
 pub fn compute_atlas(
@@ -254,21 +275,7 @@ pub fn compute_atlas_resuming(
     finished: &(dyn Fn(&[AtlasPoint]) + Sync),
     progress: &(dyn Fn(usize) + Sync),
 ) -> Result<Atlas, AtlasError> {
-    if spec.axes.is_empty() || spec.axes.len() > 2 {
-        return Err(AtlasError::Spec(format!(
-            "{} axes (1 or 2)",
-            spec.axes.len()
-        )));
-    }
-    for ax in &spec.axes {
-        if ax.values.is_empty() || ax.values.iter().any(|v| !v.is_finite()) {
-            return Err(AtlasError::Spec(format!(
-                "axis `{}` needs finite values",
-                ax.path
-            )));
-        }
-        crate::params::get(base, &ax.path).map_err(|e| AtlasError::Spec(e.to_string()))?;
-    }
+    check_atlas(base, spec)?;
     let rows = spec.axes[0].values.len();
     let cols = spec.axes.get(1).map_or(1, |a| a.values.len());
     let value = |i: usize, j: usize| {

@@ -118,7 +118,9 @@ pub enum BasinError {
 }
 
 impl BasinSpec {
-    fn validate(&self, dim: usize, z_star: &[f64]) -> Result<(), BasinError> {
+    /// Check the specification for a map of `dim` coordinates and its fixed point, as
+    /// [`compute_basin`] does before it starts.
+    pub fn validate(&self, dim: usize, z_star: &[f64]) -> Result<(), BasinError> {
         let bad = |s: String| Err(BasinError::Spec(s));
         if z_star.len() != dim {
             return bad(format!(
