@@ -9,6 +9,7 @@
 //! rows, and [`Atlas::merge`] joins shards into exactly the unsharded result, bit for bit. A
 //! sweep is the one-axis case: every point is its own row.
 
+use std::collections::BTreeMap;
 use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -502,7 +503,7 @@ impl Atlas {
             .ok_or_else(|| AtlasError::Merge("nothing to merge".into()))?
             .clone();
         let n = first.shard.map_or(1, |s| s.n);
-        let mut seen: Vec<Option<String>> = vec![None; n];
+        let mut seen: BTreeMap<usize, String> = BTreeMap::new();
         let rows = first.axes.first().map_or(0, |a| a.values.len());
         let cols = first.axes.get(1).map_or(1, |a| a.values.len());
         let mut points = Vec::new();
@@ -523,7 +524,7 @@ impl Atlas {
                 ));
             }
             let shard = match p.shard {
-                Some(s) if s.n == n => s,
+                Some(s) if s.n == n && (1..=n).contains(&s.k) => s,
                 None if n == 1 => Shard { k: 1, n: 1 },
                 _ => {
                     return bad(format!(
@@ -533,10 +534,10 @@ impl Atlas {
                     ))
                 }
             };
-            if let Some(other) = &seen[shard.k - 1] {
+            if let Some(other) = seen.get(&shard.k) {
                 return bad(format!("shard {shard} given twice (also {other})"));
             }
-            seen[shard.k - 1] = Some(label.clone());
+            seen.insert(shard.k, label.clone());
             for q in &p.points {
                 let fits = q.i < rows
                     && q.j < cols
@@ -554,8 +555,8 @@ impl Atlas {
             }
             points.extend(p.points);
         }
-        if let Some(k) = seen.iter().position(|s| s.is_none()) {
-            return Err(AtlasError::Merge(format!("shard {}/{n} is missing", k + 1)));
+        if let Some(k) = (1..=n).find(|k| !seen.contains_key(k)) {
+            return Err(AtlasError::Merge(format!("shard {k}/{n} is missing")));
         }
         points.sort_by_key(|p| p.index);
         let total = first.axes.iter().map(|a| a.values.len()).product::<usize>();

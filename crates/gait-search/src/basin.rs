@@ -9,6 +9,7 @@
 //! run to a deterministic slice; [`Basin::merge`] joins the shards into exactly the unsharded
 //! result.
 
+use std::collections::BTreeMap;
 use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -229,7 +230,7 @@ pub fn compute_basin_resuming<M: StepMap + ?Sized>(
         let (i, j) = (index / spec.n[1], index % spec.n[1]);
         (i, j, va[i], vb[j])
     };
-    let mut have: Vec<Option<Cell>> = vec![None; spec.len()];
+    let mut have: BTreeMap<usize, Cell> = BTreeMap::new();
     for c in done {
         let owned = c.index < spec.len() && shard.is_none_or(|s| s.owns(c.index));
         let fits = owned && {
@@ -242,7 +243,7 @@ pub fn compute_basin_resuming<M: StepMap + ?Sized>(
                 c.index, c.i, c.j, c.a, c.b
             )));
         }
-        match &have[c.index] {
+        match have.get(&c.index) {
             Some(old) if *old != c => {
                 return Err(BasinError::Spec(format!(
                     "checkpointed cell {} given twice, with different outcomes",
@@ -250,13 +251,12 @@ pub fn compute_basin_resuming<M: StepMap + ?Sized>(
                 )))
             }
             _ => {
-                let k = c.index;
-                have[k] = Some(c);
+                have.insert(c.index, c);
             }
         }
     }
     let indices: Vec<usize> = (0..spec.len())
-        .filter(|&i| shard.is_none_or(|s| s.owns(i)) && have[i].is_none())
+        .filter(|&i| shard.is_none_or(|s| s.owns(i)) && !have.contains_key(&i))
         .collect();
     let count = AtomicUsize::new(0);
     let fresh: Vec<Cell> = indices
@@ -281,8 +281,7 @@ pub fn compute_basin_resuming<M: StepMap + ?Sized>(
         })
         .collect();
     for c in fresh {
-        let k = c.index;
-        have[k] = Some(c);
+        have.insert(c.index, c);
     }
     Ok(Basin {
         spec: spec.clone(),
@@ -290,7 +289,7 @@ pub fn compute_basin_resuming<M: StepMap + ?Sized>(
         z_star: z_star.to_vec(),
         shard,
         provenance: None,
-        cells: have.into_iter().flatten().collect(),
+        cells: have.into_values().collect(),
     })
 }
 
@@ -490,8 +489,12 @@ impl Basin {
             .first()
             .ok_or_else(|| BasinError::Merge("nothing to merge".into()))?
             .clone();
+        first
+            .spec
+            .validate(first.names.len(), &first.z_star)
+            .map_err(|e| BasinError::Merge(format!("{first_label}: {e}")))?;
         let n = first.shard.map_or(1, |s| s.n);
-        let mut seen: Vec<Option<String>> = vec![None; n];
+        let mut seen: BTreeMap<usize, String> = BTreeMap::new();
         let va = linspace(first.spec.lo[0], first.spec.hi[0], first.spec.n[0]);
         let vb = linspace(first.spec.lo[1], first.spec.hi[1], first.spec.n[1]);
         let mut cells = Vec::new();
@@ -514,7 +517,7 @@ impl Basin {
                 ));
             }
             let shard = match p.shard {
-                Some(s) if s.n == n => s,
+                Some(s) if s.n == n && (1..=n).contains(&s.k) => s,
                 None if n == 1 => Shard { k: 1, n: 1 },
                 _ => {
                     return bad(format!(
@@ -524,10 +527,10 @@ impl Basin {
                     ))
                 }
             };
-            if let Some(other) = &seen[shard.k - 1] {
+            if let Some(other) = seen.get(&shard.k) {
                 return bad(format!("shard {shard} given twice (also {other})"));
             }
-            seen[shard.k - 1] = Some(label.clone());
+            seen.insert(shard.k, label.clone());
             for c in &p.cells {
                 let fits = c.index < first.spec.len()
                     && shard.owns(c.index)
@@ -544,8 +547,8 @@ impl Basin {
             }
             cells.extend(p.cells);
         }
-        if let Some(k) = seen.iter().position(|s| s.is_none()) {
-            return Err(BasinError::Merge(format!("shard {}/{n} is missing", k + 1)));
+        if let Some(k) = (1..=n).find(|k| !seen.contains_key(k)) {
+            return Err(BasinError::Merge(format!("shard {k}/{n} is missing")));
         }
         cells.sort_by_key(|c| c.index);
         let complete =

@@ -99,6 +99,20 @@ fn basin_merge_names_the_part_at_fault() {
     let twice = vec![parts[0].clone(), parts[0].clone()];
     let e = Basin::merge_labelled(twice).unwrap_err().to_string();
     assert!(e.contains("given twice"), "{e}");
+    // Nonsense shard numbers (as an edited basin.json may hold) are refused, not a panic.
+    for (k, n) in [(0, 2), (3, 2), (1, 0), (1, usize::MAX)] {
+        let mut odd = parts.clone();
+        odd[0].1.shard = Some(Shard { k, n });
+        let e = Basin::merge_labelled(odd).unwrap_err().to_string();
+        assert!(e.contains("dir"), "{k}/{n}: {e}");
+    }
+    let mut alone = vec![parts[0].clone()];
+    alone[0].1.shard = Some(Shard {
+        k: 1,
+        n: usize::MAX,
+    });
+    let e = Basin::merge_labelled(alone).unwrap_err().to_string();
+    assert!(e.contains("dir1"), "{e}");
 }
 
 #[test]
