@@ -1243,6 +1243,14 @@ fn open_checkpoint(
             )));
         }
     }
+    let old = checkpoint::partial_path(out, name);
+    if !resume && old.exists() {
+        eprintln!(
+            "note: {} (an unfinished earlier run) is discarded: this run starts afresh \
+             (--resume continues a run)",
+            old.display()
+        );
+    }
     let p = checkpoint::start(out, name, header, &stale).map_err(user)?;
     Ok(Some((p, Vec::new())))
 }
