@@ -6,7 +6,7 @@
 #   1. a 3-task basin array and a 3-task atlas array (sbatch --wait), merged with `biped merge`
 #      and compared byte for byte with the unsharded runs;
 #   2. a basin array whose task 2 is killed mid-run (scancel, once its checkpoint holds part of
-#      its grid), then re-run alone; the merge must still equal the unsharded run.
+#      its grid), then re-run alone with --resume; the merge must still equal the unsharded run.
 # Stops only the daemons it started, by their pid files. Exits 0 only if all of that held.
 #
 # Needs: slurm-wlm and munge (Debian packages; .ci/run installs them), root, and the biped binary
@@ -153,14 +153,14 @@ t0=$(date +%s)
 grid_args=(basin --preset gait5 --x=0.09:0.14:41 --y=-0.8:-0.3:41 --steps 30)
 "$BIPED" "${grid_args[@]}" --out "$W/killed-unsharded" >/dev/null
 job=$(submit 1-3 3 "$W/killed")
-# Wait until task 2 is running and has been for a moment, then kill it.
-for _ in $(seq 300); do
+# Wait until task 2 is running and its checkpoint holds part of its grid, then kill it.
+part="$W/killed/shard2/basin.partial"
+for _ in $(seq 600); do
     st=$(squeue -h -j "${job}_2" -o '%T' 2>/dev/null || true)
-    [ "$st" = RUNNING ] && break
-    sleep 0.1
+    [ "$st" = RUNNING ] && [ -f "$part" ] && [ "$(wc -l < "$part")" -ge 3 ] && break
+    sleep 0.05
 done
 [ "$st" = RUNNING ] || fail "task 2 never ran (state ${st:-gone})"
-sleep 1
 scancel --signal=KILL "${job}_2"
 # Wait for the whole array to end.
 for _ in $(seq 600); do
@@ -169,8 +169,19 @@ for _ in $(seq 600); do
 done
 scontrol show job "${job}_2" | grep -q 'JobState=CANCELLED' || fail "task 2 was not cancelled"
 [ -f "$W/killed/shard2/basin.csv" ] && fail "task 2 finished before it could be killed"
-say "task ${job}_2 killed mid-run"
+[ -f "$W/killed/shard2/INCOMPLETE" ] || fail "the killed shard is not marked INCOMPLETE"
+kept=$(( $(wc -l < "$part") - 1 ))
+total=$(head -1 "$part" | sed -n 's/.*"points":\([0-9]*\).*/\1/p')
+[ "$kept" -ge 1 ] && [ "$kept" -lt "$total" ] || fail "the checkpoint holds $kept of ${total:-?} points"
+say "task ${job}_2 killed mid-run with $kept of its $total points checkpointed"
+# A merge of the unfinished shards is refused.
+if "$BIPED" merge "$W/killed"/shard* --out "$W/killed/early" >/dev/null 2>&1; then
+    fail "merge accepted an unfinished shard"
+fi
+# Re-run task 2 alone, with the same N and arguments plus --resume.
+grid_args+=(--resume)
 submit 2 3 "$W/killed" --wait >/dev/null || fail "the re-run of task 2 failed"
+[ -f "$W/killed/shard2/INCOMPLETE" ] && fail "the resumed shard is still marked INCOMPLETE"
 "$BIPED" merge "$W/killed"/shard* --out "$W/killed/all" >/dev/null
 same "$W/killed-unsharded" "$W/killed/all"
 say "killed task re-run, merge and comparison in $(( $(date +%s) - t0 )) s"
