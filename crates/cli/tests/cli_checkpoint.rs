@@ -238,6 +238,12 @@ fn a_sweep_resumes() {
     for f in ["sweep.csv", "sweep.json"] {
         assert_eq!(read(&whole.join(f)), read(&dir.join(f)), "{f}");
     }
+    // --resume with nothing to resume starts afresh (a job array may always pass it).
+    let fresh = tmp("sweep-fresh");
+    run(&refs(&with(&base, &["--out", &s(&fresh), "--resume"])));
+    for f in ["sweep.csv", "sweep.json"] {
+        assert_eq!(read(&whole.join(f)), read(&fresh.join(f)), "{f}");
+    }
 }
 
 #[test]
