@@ -10,9 +10,9 @@
 //! failure, and the distance (the hip's x in `final_state`) must equal the sum of the step
 //! lengths: the accumulated offset is the walked distance.
 //!
-//! CI runs 20,000 steps of each (the compass gait failed the same way at step 7646; about 6 s
-//! and 46 s in release mode on the 2-core development machine); the 100,000-step walks of both
-//! presets are `#[ignore]`d:
+//! CI runs 20,000 steps of each (the compass gait failed the same way at step 7646): 6 s and
+//! 46-54 s in release mode on the shared 2-core development machine. The 100,000-step walks
+//! of both presets (10 minutes there) are `#[ignore]`d:
 //! `cargo test --release -p contact-phases --test long_walks -- --ignored`.
 
 use contact_phases::{Simulator, WalkerConfig};
