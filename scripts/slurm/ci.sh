@@ -128,13 +128,13 @@ submit() {
         --output="$W/slurm-%A_%a.out" "$@" "$array" "$n" "$out" "${grid_args[@]}"
 }
 
-# The data files of a grid result must be identical, byte for byte.
+# Every file of a grid result (CSV, JSON and the figures) must be identical, byte for byte.
 same() {
     local want=$1 got=$2 f
-    for f in "$want"/*.csv "$want"/*.json; do
+    for f in "$want"/*; do
         cmp -s "$f" "$got/$(basename "$f")" || fail "$got/$(basename "$f") differs from the unsharded $f"
     done
-    say "${got#"$W"/}: $(cd "$want" && ls -- *.csv *.json | tr '\n' ' ')identical to the unsharded run"
+    say "${got#"$W"/}: $(cd "$want" && ls | tr '\n' ' ')identical to the unsharded run"
 }
 
 for kind in basin atlas; do

@@ -510,6 +510,7 @@ pub fn basin(args: &BasinArgs) -> Result<String, UserError> {
             z,
             spec
         )),
+        title: s.label(),
     };
     let header = Header::new(&prov, sh, total, &command_line());
     let Some((partial, lines)) = open_checkpoint(&args.out, "basin", &header, args.resume)? else {
@@ -706,6 +707,7 @@ fn run_atlas(args: &AtlasArgs, axes: Vec<Axis>, name: &str) -> Result<String, Us
     let prov = Provenance {
         kind: name.into(),
         spec: fingerprint(&format!("{name}\n{base:?}\n{spec:?}")),
+        title: label.clone(),
     };
     let header = Header::new(&prov, sh, total, &command_line());
     let Some((partial, lines)) = open_checkpoint(&args.out, name, &header, args.resume)? else {
@@ -1041,6 +1043,14 @@ pub struct MergeArgs {
     out: PathBuf,
 }
 
+/// The title of a merged result's figures: the unsharded run's, from the shards' provenance.
+fn title(prov: &Option<Provenance>) -> &str {
+    prov.as_ref()
+        .map(|p| p.title.as_str())
+        .filter(|t| !t.is_empty())
+        .unwrap_or("merged")
+}
+
 /// `biped merge`: the shards are checked before anything is written (see `merge_inputs`).
 pub fn merge(args: &MergeArgs) -> Result<String, UserError> {
     let name = merge_inputs(&args.dirs, &args.out)?;
@@ -1054,7 +1064,7 @@ pub fn merge(args: &MergeArgs) -> Result<String, UserError> {
             .map_err(user)?;
         let b = Basin::merge_labelled(parts).map_err(user)?;
         b.write(&args.out).map_err(user)?;
-        basin_picture(&b, &args.out.join("basin"), "merged")?;
+        basin_picture(&b, &args.out.join("basin"), title(&b.provenance))?;
         checkpoint::finish(&args.out, name).map_err(user)?;
         return summarize_basin(&b, &args.out, false);
     }
@@ -1066,7 +1076,7 @@ pub fn merge(args: &MergeArgs) -> Result<String, UserError> {
         .map_err(user)?;
     let a = Atlas::merge_labelled(parts).map_err(user)?;
     a.write(&args.out, name).map_err(user)?;
-    atlas_picture(&a, &args.out.join(name), "merged")?;
+    atlas_picture(&a, &args.out.join(name), title(&a.provenance))?;
     checkpoint::finish(&args.out, name).map_err(user)?;
     summarize_atlas(&a, &args.out, name, false)
 }

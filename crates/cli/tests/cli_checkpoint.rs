@@ -196,7 +196,8 @@ fn resumed_shards_merge_to_the_unsharded_run() {
     run(&refs(&with(&ATLAS, &["--shard", "2/2", "--out", &s(&s2)])));
     let merged = tmp("atlas-merged");
     run(&["merge", &s(&s1), &s(&s2), "--out", &s(&merged)]);
-    for f in ["atlas.csv", "atlas.json"] {
+    // The figures too: the shards carry the unsharded run's title.
+    for f in ["atlas.csv", "atlas.json", "atlas.svg", "atlas.png"] {
         assert_eq!(read(&whole.join(f)), read(&merged.join(f)), "{f}");
     }
 
@@ -214,7 +215,7 @@ fn resumed_shards_merge_to_the_unsharded_run() {
     }
     let merged = tmp("basin-merged-3");
     run(&["merge", &dirs[2], &dirs[0], &dirs[1], "--out", &s(&merged)]);
-    for f in ["basin.csv", "basin.json"] {
+    for f in ["basin.csv", "basin.json", "basin.svg", "basin.png"] {
         assert_eq!(read(&whole.join(f)), read(&merged.join(f)), "{f}");
     }
 }

@@ -44,6 +44,10 @@ pub struct Provenance {
     pub kind: String,
     /// Fingerprint of the specification ([`fingerprint`]).
     pub spec: String,
+    /// What the run's figures are titled after (the walker's label), so that a merge of the
+    /// shards draws the figures the unsharded run draws. Empty if unknown.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub title: String,
 }
 
 /// The first line of a partial file.
@@ -333,6 +337,7 @@ mod tests {
         let prov = Provenance {
             kind: "basin".into(),
             spec: fingerprint("x"),
+            title: String::new(),
         };
         let h = Header::new(&prov, None, 3, "test");
         let p = start(&dir, "basin", &h, &["basin.csv"]).unwrap();

@@ -89,6 +89,7 @@ fn basin_merge_names_the_part_at_fault() {
     other[1].1.provenance = Some(gait_search::checkpoint::Provenance {
         kind: "basin".into(),
         spec: "0123456789abcdef".into(),
+        title: String::new(),
     });
     let e = Basin::merge_labelled(other).unwrap_err().to_string();
     assert!(e.contains("dir2") && e.contains("another run"), "{e}");
