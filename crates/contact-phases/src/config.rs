@@ -215,11 +215,39 @@ impl Default for SimOptions {
     }
 }
 
+/// The integrator tolerances (`sim.rtol`, `sim.atol`, and the step maps' `rtol`) that f64 can
+/// deliver and that resolve the contact events: `[MIN_TOL, MAX_TOL]`. Below `MIN_TOL` (about
+/// 45 ulps) the step-size control asks for more digits than f64 has and the integrator crawls.
+pub const MIN_TOL: f64 = 1e-14;
+/// See [`MIN_TOL`]: a tolerance over `MAX_TOL` does not resolve the walker's events.
+pub const MAX_TOL: f64 = 1e-2;
+
+/// Check an integrator tolerance against [`MIN_TOL`], [`MAX_TOL`]: `None` if it is usable,
+/// else the reason.
+pub fn tolerance_problem(v: f64) -> Option<String> {
+    if !v.is_finite() || v <= 0.0 {
+        Some("must be positive and finite".into())
+    } else if v < MIN_TOL {
+        Some(format!(
+            "must be at least {MIN_TOL:e}: f64 cannot deliver a finer tolerance"
+        ))
+    } else if v > MAX_TOL {
+        Some(format!(
+            "must be at most {MAX_TOL:e}: a coarser tolerance does not resolve the contact events"
+        ))
+    } else {
+        None
+    }
+}
+
 impl SimOptions {
     fn validate(&self) -> Result<(), PhaseError> {
+        for (field, v) in [("sim.rtol", self.rtol), ("sim.atol", self.atol)] {
+            if let Some(reason) = tolerance_problem(v) {
+                return Err(PhaseError::invalid(field, v, &reason));
+            }
+        }
         let pos = [
-            ("sim.rtol", self.rtol),
-            ("sim.atol", self.atol),
             ("sim.max_step", self.max_step),
             ("sim.max_step_time", self.max_step_time),
             ("sim.fall_angle", self.fall_angle),
@@ -228,6 +256,29 @@ impl SimOptions {
             if !(v.is_finite() && v > 0.0) {
                 return Err(PhaseError::invalid(field, v, "must be positive and finite"));
             }
+        }
+        // Bounds that keep one step's work finite: at least max_step_time / max_step
+        // integrator steps, each checked for events.
+        if self.max_step < 1e-6 {
+            return Err(PhaseError::invalid(
+                "sim.max_step",
+                self.max_step,
+                "must be at least 1e-6 s",
+            ));
+        }
+        if self.max_step_time > 1000.0 {
+            return Err(PhaseError::invalid(
+                "sim.max_step_time",
+                self.max_step_time,
+                "must be at most 1000 s",
+            ));
+        }
+        if self.fall_angle > std::f64::consts::PI {
+            return Err(PhaseError::invalid(
+                "sim.fall_angle",
+                self.fall_angle,
+                "must be at most pi rad",
+            ));
         }
         for (field, v) in [
             ("sim.stop_energy", self.stop_energy),
@@ -241,6 +292,34 @@ impl SimOptions {
                     "must be non-negative and finite",
                 ));
             }
+        }
+        if self.chatter_fraction >= 1.0 {
+            return Err(PhaseError::invalid(
+                "sim.chatter_fraction",
+                self.chatter_fraction,
+                "must be less than 1 (a fraction of the step time)",
+            ));
+        }
+        if self.stop_energy >= 1.0 {
+            return Err(PhaseError::invalid(
+                "sim.stop_energy",
+                self.stop_energy,
+                "must be less than 1 (a fraction of M g l)",
+            ));
+        }
+        if self.sample_dt != 0.0 && self.sample_dt < 1e-6 {
+            return Err(PhaseError::invalid(
+                "sim.sample_dt",
+                self.sample_dt,
+                "must be 0 (no samples) or at least 1e-6 s",
+            ));
+        }
+        if self.max_events > 100_000 {
+            return Err(PhaseError::invalid(
+                "sim.max_events",
+                self.max_events as f64,
+                "must be at most 100000",
+            ));
         }
         if self.event_samples > 1000 {
             return Err(PhaseError::invalid(
@@ -370,6 +449,14 @@ impl WalkerConfig {
         self.walker.validate()?;
         self.hip_torque.validate()?;
         self.sim.validate()?;
+        // The energy scale M g l (ledger, stop energy, specific resistance) divides by gravity.
+        if self.walker.gravity <= 0.0 {
+            return Err(PhaseError::invalid(
+                "walker.gravity",
+                self.walker.gravity,
+                "must be positive: a walker needs gravity (the energy scale is M g l)",
+            ));
+        }
         if self.walker.knee.rest_angle != 0.0 {
             return Err(PhaseError::invalid(
                 "walker.knee.rest_angle",

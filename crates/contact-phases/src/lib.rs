@@ -37,9 +37,10 @@ pub mod record;
 pub mod section;
 pub mod sim;
 
+pub use config::tolerance_problem;
 pub use config::{
     Arming, ArrivalAnkle, HipSchedule, Method, SectionEvent, SimOptions, Start, TouchdownRule,
-    WalkerConfig, PAPER_STIFFNESS, PRESETS,
+    WalkerConfig, MAX_TOL, MIN_TOL, PAPER_STIFFNESS, PRESETS,
 };
 pub use error::PhaseError;
 pub use gsection::{general_section, general_state, GeneralSection};

@@ -371,6 +371,21 @@ impl Simulator {
         Ok(self.step_inner(state, 0, None))
     }
 
+    /// Step `index` of a walk from `state`: its record and, unless it failed, the state at the
+    /// next section; with `sim.sample_dt > 0` the step's dense samples are appended to
+    /// `samples`. [`Simulator::simulate`] is this step after step (the same records, bit for
+    /// bit), for a caller that streams a walk or does not keep all of it in memory.
+    pub fn walk_step(
+        &self,
+        state: &FullState,
+        index: usize,
+        samples: &mut Vec<Sample>,
+    ) -> Result<(StepRecord, Option<FullState>), PhaseError> {
+        self.check_state(state)?;
+        let want = self.config.sim.sample_dt > 0.0;
+        Ok(self.step_inner(state, index, if want { Some(samples) } else { None }))
+    }
+
     fn check_state(&self, s: &FullState) -> Result<(), PhaseError> {
         let n = self.walker.dof();
         if s.q.len() != n || s.qd.len() != n {

@@ -1,0 +1,64 @@
+//! Configuration fields out of their domain are refused by validation, with a typed error that
+//! names the field; and `Simulator::walk_step`, step after step, is `Simulator::simulate`.
+
+use contact_phases::{PhaseError, Simulator, WalkerConfig};
+
+fn refused(edit: impl Fn(&mut WalkerConfig), field: &str) {
+    let mut c = WalkerConfig::preset("gait5").unwrap();
+    edit(&mut c);
+    match c.validate() {
+        Err(PhaseError::Invalid { field: f, .. }) => assert_eq!(f, field),
+        other => panic!("{field}: expected an Invalid error, got {other:?}"),
+    }
+    // The same through TOML.
+    let text = c.to_toml_string().unwrap();
+    let err = WalkerConfig::from_toml_str(&text).unwrap_err();
+    assert!(err.to_string().contains(field), "{field}: {err}");
+}
+
+#[test]
+fn out_of_domain_fields_are_refused_by_name() {
+    refused(|c| c.sim.chatter_fraction = 2.0, "sim.chatter_fraction");
+    refused(|c| c.sim.chatter_fraction = 1.0, "sim.chatter_fraction");
+    refused(|c| c.sim.rtol = 1.0, "sim.rtol");
+    refused(|c| c.sim.rtol = 1e-30, "sim.rtol");
+    refused(|c| c.sim.atol = 0.5, "sim.atol");
+    refused(|c| c.walker.gravity = 0.0, "walker.gravity");
+    refused(|c| c.sim.max_step = 1e-12, "sim.max_step");
+    refused(|c| c.sim.max_step_time = 1e6, "sim.max_step_time");
+    refused(|c| c.sim.sample_dt = 1e-9, "sim.sample_dt");
+    refused(|c| c.sim.stop_energy = 5.0, "sim.stop_energy");
+    refused(|c| c.sim.fall_angle = 10.0, "sim.fall_angle");
+    refused(|c| c.sim.max_events = 10_000_000, "sim.max_events");
+}
+
+#[test]
+fn the_limits_themselves_are_accepted() {
+    let mut c = WalkerConfig::preset("gait5").unwrap();
+    c.sim.rtol = contact_phases::MIN_TOL;
+    c.sim.atol = contact_phases::MAX_TOL;
+    c.sim.chatter_fraction = 0.5;
+    c.validate().unwrap();
+}
+
+#[test]
+fn walk_step_after_step_is_simulate() {
+    for preset in ["compass-gait", "gait5"] {
+        let mut c = WalkerConfig::preset(preset).unwrap();
+        c.sim.sample_dt = 0.01;
+        let sim = Simulator::new(c).unwrap();
+        let start = sim.start_state().unwrap();
+        let whole = sim.simulate(&start, 3).unwrap();
+        let mut state = start;
+        let mut all = Vec::new();
+        for k in 0..3 {
+            let mut samples = Vec::new();
+            let (rec, next) = sim.walk_step(&state, k, &mut samples).unwrap();
+            assert_eq!(rec, whole.steps[k], "{preset} step {k}");
+            all.extend(samples);
+            state = next.unwrap();
+        }
+        assert_eq!(all, whole.samples, "{preset}");
+        assert_eq!(Some(state), whole.final_state, "{preset}");
+    }
+}
