@@ -47,6 +47,12 @@ fn full_path(path: &str) -> String {
     }
 }
 
+/// The full path of a field (`ankle.k_a` -> `walker.ankle.k_a`): two paths name the same
+/// field when their full paths are equal.
+pub fn canonical(path: &str) -> String {
+    full_path(path.trim())
+}
+
 fn lookup<'a>(v: &'a mut Value, path: &str) -> Option<&'a mut Value> {
     let mut cur = v;
     for key in path.split('.') {
