@@ -1,6 +1,7 @@
 //! The `biped` command-line tool: the definition of the CLI interface plus glue code over the
 //! library crates. It holds no numerics.
 
+mod check;
 mod model_cmd;
 mod plot;
 mod reproduce_cmd;
@@ -26,26 +27,37 @@ struct Cli {
 #[derive(Subcommand, Debug)]
 enum Command {
     /// Describe a walker: coordinates, masses, leg inertia and every parameter.
+    #[command(allow_negative_numbers = true)]
     Model(model_cmd::ModelArgs),
     /// Print a preset as TOML (what `--config` reads back).
+    #[command(allow_negative_numbers = true)]
     Config(model_cmd::ConfigArgs),
     /// Simulate steps of a walker: phase sequences, gaits, metrics, energy ledger.
+    #[command(allow_negative_numbers = true)]
     Simulate(simulate_cmd::SimulateArgs),
     /// Find a period-one gait (fixed point of the step map) and its Floquet multipliers.
+    #[command(allow_negative_numbers = true)]
     FixedPoint(search_cmd::FixedPointArgs),
     /// Fixed points along one configuration field, each value on its own (shardable).
+    #[command(allow_negative_numbers = true)]
     Sweep(search_cmd::AtlasArgs),
     /// Continue a fixed point along one configuration field (secant predictor, Newton).
+    #[command(allow_negative_numbers = true)]
     Continue(search_cmd::ContinueArgs),
     /// Basin-of-attraction slice around a fixed point (CSV, PNG, SVG; shardable).
+    #[command(allow_negative_numbers = true)]
     Basin(search_cmd::BasinArgs),
     /// Gait atlas over two configuration fields, default K_a x K_b (CSV, PNG, SVG; shardable).
+    #[command(allow_negative_numbers = true)]
     Atlas(search_cmd::AtlasArgs),
     /// Join shard outputs of basin, atlas or sweep into the unsharded result.
+    #[command(allow_negative_numbers = true)]
     Merge(search_cmd::MergeArgs),
     /// Search a hip-torque schedule giving a stable target gait at given ankle stiffness.
+    #[command(allow_negative_numbers = true)]
     SearchActuation(search_cmd::ActuationArgs),
     /// Reproduce the paper's section 4 from the embedded presets: figures and REPORT.md.
+    #[command(allow_negative_numbers = true)]
     Reproduce(reproduce_cmd::ReproduceArgs),
 }
 
@@ -131,18 +143,54 @@ pub fn load_sim_config(source: &Source) -> Result<WalkerConfig, UserError> {
     }
 }
 
+/// The largest configuration file read, bytes.
+pub const MAX_CONFIG_BYTES: u64 = 1 << 20;
+
+/// Read a configuration file: a regular file (a FIFO or a device would block or never end) of
+/// at most [`MAX_CONFIG_BYTES`], read with that bound whatever the metadata said.
 fn read(path: &Path) -> Result<String, UserError> {
-    std::fs::read_to_string(path)
-        .map_err(|e| UserError(format!("{}: cannot read: {e}", path.display())))
+    use std::io::Read;
+    let bad = |why: String| UserError(format!("{}: {why}", path.display()));
+    let meta = std::fs::metadata(path).map_err(|e| bad(format!("cannot read: {e}")))?;
+    if !meta.is_file() {
+        return Err(bad(
+            "not a regular file (a directory, FIFO or device is not read as a configuration)"
+                .into(),
+        ));
+    }
+    let too_big = || {
+        bad(format!(
+            "larger than {MAX_CONFIG_BYTES} bytes: not read as a configuration"
+        ))
+    };
+    if meta.len() > MAX_CONFIG_BYTES {
+        return Err(too_big());
+    }
+    let file = std::fs::File::open(path).map_err(|e| bad(format!("cannot read: {e}")))?;
+    let mut text = String::new();
+    file.take(MAX_CONFIG_BYTES + 1)
+        .read_to_string(&mut text)
+        .map_err(|e| bad(format!("cannot read: {e}")))?;
+    if text.len() as u64 > MAX_CONFIG_BYTES {
+        return Err(too_big());
+    }
+    Ok(text)
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    // A command's outcome can be "nothing found" (exit 1), with its report printed.
+    let mut code = ExitCode::SUCCESS;
     let result = match cli.command {
         Command::Model(args) => model_cmd::model(&args),
         Command::Config(args) => model_cmd::config(&args),
         Command::Simulate(args) => simulate_cmd::simulate(&args),
-        Command::FixedPoint(args) => search_cmd::fixed_point(&args),
+        Command::FixedPoint(args) => search_cmd::fixed_point(&args).map(|(text, found)| {
+            if !found {
+                code = ExitCode::from(1);
+            }
+            text
+        }),
         Command::Sweep(args) => search_cmd::sweep(&args),
         Command::Continue(args) => search_cmd::continuation(&args),
         Command::Basin(args) => search_cmd::basin(&args),
@@ -155,7 +203,7 @@ fn main() -> ExitCode {
         Ok(text) => {
             // A closed pipe (`biped model | head`) is not an error of ours.
             let _ = std::io::stdout().write_all(text.as_bytes());
-            ExitCode::SUCCESS
+            code
         }
         Err(e) => {
             eprintln!("error: {e}");

@@ -28,18 +28,27 @@ pub struct ReproduceArgs {
     /// Output directory (figures, CSV, REPORT.md).
     #[arg(long, default_value = "out/reproduce")]
     out: PathBuf,
-    /// Grid points per axis of the K_a x K_b atlas.
-    #[arg(long, default_value_t = 6)]
+    /// Grid points per axis of the K_a x K_b atlas (1 ..= 1000).
+    #[arg(long, default_value_t = 6, value_parser = crate::check::axis_points)]
     atlas_n: usize,
-    /// Grid points per axis of each basin.
-    #[arg(long, default_value_t = 13)]
+    /// Grid points per axis of each basin (1 ..= 1000).
+    #[arg(long, default_value_t = 13, value_parser = crate::check::axis_points)]
     basin_n: usize,
-    /// Steps iterated per basin point.
-    #[arg(long, default_value_t = 8)]
+    /// Steps iterated per basin point (1 ..= 10000).
+    #[arg(long, default_value_t = 8, value_parser = basin_steps)]
     basin_steps: usize,
-    /// Quick run: no atlas, coarser basins (for a first look).
-    #[arg(long)]
+    /// Quick run: no atlas, 7 x 7 basins (for a first look); not with --atlas-n or --basin-n.
+    #[arg(long, conflicts_with_all = ["atlas_n", "basin_n"])]
     quick: bool,
+}
+
+fn basin_steps(s: &str) -> Result<usize, String> {
+    let n = crate::check::count(s)?;
+    if n > 10_000 {
+        Err("must be at most 10000".into())
+    } else {
+        Ok(n)
+    }
 }
 
 /// The paper's numbers (section 4; MODEL.md 5).
@@ -208,7 +217,7 @@ fn fmt_opt(v: Option<f64>, p: usize) -> String {
 pub fn reproduce(args: &ReproduceArgs) -> Result<String, UserError> {
     let t0 = Instant::now();
     let out = &args.out;
-    std::fs::create_dir_all(out).map_err(io(out))?;
+    crate::check::out_dir("--out", out)?;
     let mut runs: Vec<GaitRun> = Vec::new();
     // 1. The five gaits: fixed points, trajectories, stick figures, hip tracks, animations.
     for n in 1..=5 {

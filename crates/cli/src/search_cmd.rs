@@ -17,11 +17,87 @@ use gait_search::{
 use serde_json::{json, Value};
 
 use crate::plot::{Kind, Plot, PALETTE};
-use crate::{load_sim_config, wln, Source, UserError};
+use crate::{check, load_sim_config, wln, Source, UserError};
 
 fn user(e: impl std::fmt::Display) -> UserError {
     UserError(e.to_string())
 }
+
+/// `--model`: a walker that is not a simulation preset.
+#[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ModelKind {
+    /// The simplest walking model (Garcia et al. 1998).
+    SimplestWalker,
+    /// The compass gait's reduced-coordinate fast path.
+    CompassGait,
+}
+
+/// `--trailing`: the trailing foot's contact at the section.
+#[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TrailingArg {
+    /// In the air.
+    Air,
+    /// On its toe.
+    Toe,
+    /// Flat on the ground.
+    Flat,
+}
+
+impl ModelKind {
+    fn name(self) -> &'static str {
+        match self {
+            ModelKind::SimplestWalker => "simplest-walker",
+            ModelKind::CompassGait => "compass-gait",
+        }
+    }
+}
+
+impl SectionArg {
+    fn name(self) -> &'static str {
+        match self {
+            SectionArg::FootStrike => "foot-strike",
+            SectionArg::KneeLock => "knee-lock",
+            SectionArg::HeelStrike => "heel-strike",
+        }
+    }
+}
+
+impl TrailingArg {
+    fn name(self) -> &'static str {
+        match self {
+            TrailingArg::Air => "air",
+            TrailingArg::Toe => "toe",
+            TrailingArg::Flat => "flat",
+        }
+    }
+
+    /// The contact kind.
+    pub fn kind(self) -> ContactKind {
+        match self {
+            TrailingArg::Air => ContactKind::Air,
+            TrailingArg::Toe => ContactKind::Toe,
+            TrailingArg::Flat => ContactKind::Flat,
+        }
+    }
+}
+
+/// `--section`: where the Poincare section is taken.
+#[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SectionArg {
+    /// Just after foot-strike and the leg swap.
+    FootStrike,
+    /// Just after the knee-lock impact.
+    KneeLock,
+    /// Just after the swing heel strikes.
+    HeelStrike,
+}
+
+/// The default Newton tolerance.
+const DEFAULT_TOL: f64 = 1e-11;
+/// The default integrator tolerance of the step map.
+const DEFAULT_RTOL: f64 = 1e-12;
+/// The default slope of the simplest walker.
+const DEFAULT_SLOPE: f64 = 0.009;
 
 /// Which walker: a simulation preset or file, or the simplest walking model.
 #[derive(Args, Debug, Clone)]
@@ -29,36 +105,98 @@ pub struct WalkerArgs {
     /// `simplest-walker` (Garcia et al. 1998) instead of a simulation preset, or
     /// `compass-gait`: the compass gait's reduced-coordinate fast path (the `compass-gait`
     /// preset, or `--config F` with its topology; the same map as the preset, about 8x faster).
-    #[arg(long)]
-    model: Option<String>,
-    /// Slope of the simplest walker, rad.
-    #[arg(long, default_value_t = 0.009, allow_hyphen_values = true)]
-    slope: f64,
-    /// A simulation preset (gait1 .. gait5, prototype, compass-gait).
-    #[arg(long, default_value = "prototype", conflicts_with = "config")]
-    preset: String,
+    #[arg(long, value_enum)]
+    model: Option<ModelKind>,
+    /// Slope of the simplest walker, rad [default: 0.009] (with `--model simplest-walker` only).
+    #[arg(long, allow_hyphen_values = true, value_parser = check::finite)]
+    slope: Option<f64>,
+    /// A simulation preset (gait1 .. gait5, prototype, compass-gait) [default: prototype].
+    #[arg(long, conflicts_with = "config")]
+    preset: Option<String>,
     /// A simulation configuration in TOML.
     #[arg(long)]
     config: Option<PathBuf>,
-    /// Trailing-foot contact of the section: air, toe or flat (default: the configuration's).
-    #[arg(long)]
-    trailing: Option<String>,
+    /// Trailing-foot contact of the section (default: the configuration's).
+    #[arg(long, value_enum)]
+    trailing: Option<TrailingArg>,
     /// Starting guess of the fixed point, comma separated (default: the configuration's start,
     /// or Garcia's asymptotic estimate for the simplest walker).
-    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true, value_parser = check::finite)]
     guess: Option<Vec<f64>>,
-    /// Newton tolerance on |P(z) - z|.
-    #[arg(long, default_value_t = 1e-11)]
+    /// Newton tolerance on |P(z) - z|, 1e-15 ..= 1e-3.
+    #[arg(long, default_value_t = DEFAULT_TOL, value_parser = check::newton_tol)]
     tol: f64,
-    /// Integrator tolerance (rtol = atol) of the step map.
-    #[arg(long, default_value_t = 1e-12)]
-    rtol: f64,
-    /// Worker threads (default: all cores). Results do not depend on it.
-    #[arg(long)]
+    /// Integrator tolerance (rtol = atol) of the step map, 1e-14 ..= 1e-2 [default: 1e-12;
+    /// the simplest walker's own defaults with `--model simplest-walker`].
+    #[arg(long, value_parser = check::integrator_tol)]
+    rtol: Option<f64>,
+    /// Worker threads (default: all cores; at most 4 per core). Results do not depend on it.
+    #[arg(long, value_parser = check::threads)]
     threads: Option<usize>,
-    /// Poincare section: foot-strike (default), knee-lock or heel-strike.
-    #[arg(long, default_value = "foot-strike")]
-    section: String,
+    /// Poincare section [default: foot-strike] (not with `--model`).
+    #[arg(long, value_enum)]
+    section: Option<SectionArg>,
+}
+
+impl WalkerArgs {
+    fn rtol(&self) -> f64 {
+        self.rtol.unwrap_or(DEFAULT_RTOL)
+    }
+    fn slope(&self) -> f64 {
+        self.slope.unwrap_or(DEFAULT_SLOPE)
+    }
+    fn preset(&self) -> &str {
+        self.preset.as_deref().unwrap_or("prototype")
+    }
+    /// Refuse the flags that the chosen walker does not use.
+    fn check_used(&self) -> Result<(), UserError> {
+        let refuse =
+            |flag: &str, value: String, why: &str| Err(UserError(format!("{flag} {value}: {why}")));
+        match self.model {
+            Some(ModelKind::SimplestWalker) => {
+                let why = "not used by --model simplest-walker (it has no configuration)";
+                if let Some(p) = &self.preset {
+                    return refuse("--preset", p.clone(), why);
+                }
+                if let Some(p) = &self.config {
+                    return refuse("--config", p.display().to_string(), why);
+                }
+                if let Some(t) = self.trailing {
+                    return refuse("--trailing", t.name().to_string(), why);
+                }
+            }
+            Some(ModelKind::CompassGait) => {
+                let why = "not used by --model compass-gait (point feet, its one section)";
+                if let Some(t) = self.trailing {
+                    return refuse("--trailing", t.name().to_string(), why);
+                }
+                if let Some(v) = self.slope {
+                    return refuse(
+                        "--slope",
+                        v.to_string(),
+                        "only for --model simplest-walker (the compass gait's slope is its configuration's walker.slope)",
+                    );
+                }
+            }
+            None => {
+                if let Some(v) = self.slope {
+                    return refuse(
+                        "--slope",
+                        v.to_string(),
+                        "only for --model simplest-walker (a configuration's slope is walker.slope)",
+                    );
+                }
+            }
+        }
+        if let (Some(m), Some(sec)) = (self.model, self.section) {
+            return refuse(
+                "--section",
+                sec.name().to_string(),
+                &format!("not used by --model {}: it has its own section", m.name()),
+            );
+        }
+        Ok(())
+    }
 }
 
 /// A walker ready for analysis.
@@ -89,49 +227,41 @@ impl Subject {
             Subject::Walker(_, _, l) | Subject::Section(_, _, l) => l.clone(),
         }
     }
-    fn guess(&self, args: &WalkerArgs) -> Vec<f64> {
+    fn guess(&self, args: &WalkerArgs) -> Result<Vec<f64>, UserError> {
+        let names = self.map().names();
         if let Some(g) = &args.guess {
-            return g.clone();
+            if g.len() != names.len() {
+                return Err(UserError(format!(
+                    "--guess {}: expected {} values ({}), got {}",
+                    join(g),
+                    names.len(),
+                    names.join(", "),
+                    g.len()
+                )));
+            }
+            return Ok(g.clone());
         }
-        match self {
-            Subject::Simplest(_) => SimplestWalker::asymptotic_gait(args.slope).to_vec(),
+        Ok(match self {
+            Subject::Simplest(_) => SimplestWalker::asymptotic_gait(args.slope()).to_vec(),
             Subject::Compass(m, _) => m.start().to_vec(),
             Subject::Walker(m, _, _) => m.start().to_vec(),
             Subject::Section(m, _, _) => m.start().to_vec(),
-        }
+        })
     }
 }
 
-fn trailing(name: &str) -> Result<ContactKind, UserError> {
-    match name {
-        "air" => Ok(ContactKind::Air),
-        "toe" => Ok(ContactKind::Toe),
-        "flat" => Ok(ContactKind::Flat),
-        other => Err(UserError(format!(
-            "--trailing `{other}`: expected air, toe or flat"
-        ))),
-    }
-}
-
-fn section_event(name: &str) -> Result<SectionEvent, UserError> {
-    match name {
-        "foot-strike" => Ok(SectionEvent::FootStrike),
-        "knee-lock" => Ok(SectionEvent::KneeLock),
-        "heel-strike" => Ok(SectionEvent::HeelStrike),
-        other => Err(UserError(format!(
-            "--section `{other}`: expected foot-strike, knee-lock or heel-strike"
-        ))),
-    }
+fn join(v: &[f64]) -> String {
+    v.iter()
+        .map(|x| x.to_string())
+        .collect::<Vec<_>>()
+        .join(",")
 }
 
 fn map_options(args: &WalkerArgs) -> Result<WalkerMapOptions, UserError> {
-    if !(args.rtol.is_finite() && args.rtol > 0.0) {
-        return Err(UserError(format!("--rtol {}: must be positive", args.rtol)));
-    }
     Ok(WalkerMapOptions {
-        rtol: Some(args.rtol),
-        atol: Some(args.rtol),
-        trailing: args.trailing.as_deref().map(trailing).transpose()?,
+        rtol: Some(args.rtol()),
+        atol: Some(args.rtol()),
+        trailing: args.trailing.map(TrailingArg::kind),
         memory: None,
     })
 }
@@ -145,9 +275,6 @@ fn newton_options(args: &WalkerArgs) -> NewtonOptions {
 
 fn set_threads(n: Option<usize>) -> Result<(), UserError> {
     if let Some(n) = n {
-        if n == 0 {
-            return Err(UserError("--threads must be at least 1".into()));
-        }
         // Fails only if the pool was already built (tests calling twice): keep the first.
         let _ = rayon::ThreadPoolBuilder::new()
             .num_threads(n)
@@ -161,7 +288,19 @@ fn set_threads(n: Option<usize>) -> Result<(), UserError> {
 fn field_config(args: &WalkerArgs) -> Result<(WalkerConfig, String), UserError> {
     if let Some(m) = &args.model {
         return Err(UserError(format!(
-            "--model {m}: this command varies configuration fields; use --preset or --config"
+            "--model {}: this command varies configuration fields; use --preset or --config",
+            m.name()
+        )));
+    }
+    if let Some(v) = args.slope {
+        return Err(UserError(format!(
+            "--slope {v}: only for --model simplest-walker (a configuration's slope is walker.slope)"
+        )));
+    }
+    if let Some(sec) = args.section {
+        return Err(UserError(format!(
+            "--section {}: not used by this command (its step maps use the foot-strike section)",
+            sec.name()
         )));
     }
     base_config(args)
@@ -170,42 +309,57 @@ fn field_config(args: &WalkerArgs) -> Result<(WalkerConfig, String), UserError> 
 fn base_config(args: &WalkerArgs) -> Result<(WalkerConfig, String), UserError> {
     let src = match &args.config {
         Some(p) => Source::Config(p.clone()),
-        None => Source::Preset(args.preset.clone()),
+        None => Source::Preset(args.preset().to_string()),
     };
     Ok((load_sim_config(&src)?, src.label()))
 }
 
 /// Build the subject of a command.
 pub fn subject(args: &WalkerArgs) -> Result<Subject, UserError> {
+    args.check_used()?;
     set_threads(args.threads)?;
-    match args.model.as_deref() {
-        Some("simplest-walker") => Ok(Subject::Simplest(
-            SimplestWalker::new(args.slope).map_err(|e| UserError(format!("--slope: {e}")))?,
-        )),
-        Some("compass-gait") => {
+    match args.model {
+        Some(ModelKind::SimplestWalker) => {
+            let w = match args.rtol {
+                None => SimplestWalker::new(args.slope()),
+                Some(r) => SimplestWalker::with_options(
+                    args.slope(),
+                    gait_search::SimplestOptions {
+                        rtol: r,
+                        atol: r,
+                        ..Default::default()
+                    },
+                ),
+            };
+            Ok(Subject::Simplest(
+                w.map_err(|e| UserError(format!("--slope: {e}")))?,
+            ))
+        }
+        Some(ModelKind::CompassGait) => {
             let mut a = args.clone();
-            if a.config.is_none() && a.preset == "prototype" {
-                a.preset = "compass-gait".into();
+            if a.config.is_none() && a.preset.is_none() {
+                a.preset = Some("compass-gait".into());
             }
             let (cfg, label) = base_config(&a)?;
             let map = CompassGait::from_config(&cfg)
-                .and_then(|m| m.with_tolerances(args.rtol, args.rtol))
+                .and_then(|m| m.with_tolerances(args.rtol(), args.rtol()))
                 .map_err(|e| UserError(format!("--model compass-gait with {label}: {e}")))?;
             Ok(Subject::Compass(Box::new(map), label))
         }
-        Some(other) => Err(UserError(format!(
-            "--model `{other}`: expected simplest-walker or compass-gait (else use --preset/--config)"
-        ))),
         None => {
             let (cfg, label) = base_config(args)?;
-            match section_event(&args.section)? {
-                SectionEvent::FootStrike => {
+            match args.section.unwrap_or(SectionArg::FootStrike) {
+                SectionArg::FootStrike => {
                     let map =
                         WalkerMap::with_options(cfg.clone(), map_options(args)?).map_err(user)?;
                     Ok(Subject::Walker(Box::new(map), Box::new(cfg), label))
                 }
-                event => {
-                    let map = SectionMap::new(cfg.clone(), event, args.rtol).map_err(user)?;
+                sec => {
+                    let event = match sec {
+                        SectionArg::KneeLock => SectionEvent::KneeLock,
+                        _ => SectionEvent::HeelStrike,
+                    };
+                    let map = SectionMap::new(cfg.clone(), event, args.rtol()).map_err(user)?;
                     Ok(Subject::Section(Box::new(map), Box::new(cfg), label))
                 }
             }
@@ -266,16 +420,19 @@ pub fn fixed_point_json(subject: &Subject, fp: &FixedPoint) -> Value {
 }
 
 /// `biped fixed-point`.
-pub fn fixed_point(args: &FixedPointArgs) -> Result<String, UserError> {
+/// The report, and whether a fixed point was found (else the exit code is 1).
+pub fn fixed_point(args: &FixedPointArgs) -> Result<(String, bool), UserError> {
     let s = subject(&args.walker)?;
-    let guess = s.guess(&args.walker);
-    let result = find_fixed_point(s.map(), &guess, &newton_options(&args.walker));
+    let guess = s.guess(&args.walker)?;
+    let watched = Watched::new(s.map(), "fixed-point");
+    let result = find_fixed_point(&watched, &guess, &newton_options(&args.walker));
+    watched.finish();
     let mut out = String::new();
     match result {
         Ok(fp) => {
             let v = fixed_point_json(&s, &fp);
             if args.json {
-                return Ok(format!("{v}\n"));
+                return Ok((format!("{v}\n"), true));
             }
             wln!(
                 out,
@@ -312,13 +469,16 @@ pub fn fixed_point(args: &FixedPointArgs) -> Result<String, UserError> {
                 v["velocity"].as_f64().unwrap_or(f64::NAN),
                 v["specific_resistance"]
             );
-            Ok(out)
+            Ok((out, true))
         }
         Err(e) => {
             if args.json {
-                return Ok(format!(
-                    "{}\n",
-                    json!({"model": s.label(), "converged": false, "error": e.to_string(), "guess": guess})
+                return Ok((
+                    format!(
+                        "{}\n",
+                        json!({"model": s.label(), "converged": false, "error": e.to_string(), "guess": guess})
+                    ),
+                    false,
                 ));
             }
             wln!(
@@ -326,8 +486,109 @@ pub fn fixed_point(args: &FixedPointArgs) -> Result<String, UserError> {
                 "{}: no fixed point found from {guess:?}: {e}",
                 s.label()
             );
-            Ok(out)
+            Ok((out, false))
         }
+    }
+}
+
+/// Progress of a long computation on stderr: a spinner on a terminal, else a plain line at
+/// most every second.
+pub struct Progress {
+    what: String,
+    bar: Option<indicatif::ProgressBar>,
+    last: std::sync::Mutex<Option<std::time::Instant>>,
+}
+
+impl Progress {
+    /// Start reporting `what`.
+    pub fn new(what: &str) -> Self {
+        let bar = std::io::stderr().is_terminal().then(|| {
+            let pb = indicatif::ProgressBar::new_spinner();
+            pb.set_style(
+                indicatif::ProgressStyle::with_template("{spinner} {msg} {elapsed}")
+                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
+            );
+            pb.set_message(what.to_string());
+            pb.enable_steady_tick(std::time::Duration::from_millis(200));
+            pb
+        });
+        Progress {
+            what: what.to_string(),
+            bar,
+            last: std::sync::Mutex::new(None),
+        }
+    }
+    /// Report `msg`; `force` prints a plain line even within a second of the last.
+    pub fn report(&self, msg: &str, force: bool) {
+        match &self.bar {
+            Some(pb) => pb.set_message(format!("{}: {msg}", self.what)),
+            None => {
+                let Ok(mut last) = self.last.lock() else {
+                    return;
+                };
+                let now = std::time::Instant::now();
+                if force || last.is_none_or(|t| now.duration_since(t).as_secs_f64() >= 1.0) {
+                    *last = Some(now);
+                    eprintln!("{}: {msg}", self.what);
+                }
+            }
+        }
+    }
+    /// Clear the bar.
+    pub fn finish(&self) {
+        if let Some(pb) = &self.bar {
+            pb.finish_and_clear();
+        }
+    }
+}
+
+/// A step map that reports its evaluations as progress; the values are the inner map's.
+struct Watched<'a> {
+    inner: &'a dyn StepMap,
+    count: std::sync::atomic::AtomicUsize,
+    progress: Progress,
+}
+
+impl<'a> Watched<'a> {
+    fn new(inner: &'a dyn StepMap, what: &str) -> Self {
+        Watched {
+            inner,
+            count: std::sync::atomic::AtomicUsize::new(0),
+            progress: Progress::new(what),
+        }
+    }
+    fn finish(&self) {
+        self.progress.finish();
+    }
+}
+
+impl StepMap for Watched<'_> {
+    fn dim(&self) -> usize {
+        self.inner.dim()
+    }
+    fn names(&self) -> Vec<String> {
+        self.inner.names()
+    }
+    fn apply(&self, z: &[f64]) -> Result<gait_search::MapStep, gait_search::MapFailure> {
+        let r = self.inner.apply(z);
+        let k = self
+            .count
+            .fetch_add(1, std::sync::atomic::Ordering::Relaxed)
+            + 1;
+        let msg = match &r {
+            Ok(step) => {
+                let res = step
+                    .z
+                    .iter()
+                    .zip(z)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max);
+                format!("step-map evaluation {k}: |P(z) - z| = {res:.3e}")
+            }
+            Err(f) => format!("step-map evaluation {k}: {f}"),
+        };
+        self.progress.report(&msg, k == 1);
+        r
     }
 }
 
@@ -347,24 +608,23 @@ fn progress_bar(total: usize, what: &str) -> Option<indicatif::ProgressBar> {
 fn range(text: &str, what: &str) -> Result<(f64, f64, usize), UserError> {
     // "lo:hi:n" or "lo:hi"
     let parts: Vec<&str> = text.split(':').collect();
-    let bad = || UserError(format!("{what} `{text}`: expected LO:HI[:N]"));
+    let bad = |why: &str| UserError(format!("{what} `{text}`: {why}"));
     if parts.len() < 2 || parts.len() > 3 {
-        return Err(bad());
+        return Err(bad("expected LO:HI[:N]"));
     }
-    let lo: f64 = parts[0].trim().parse().map_err(|_| bad())?;
-    let hi: f64 = parts[1].trim().parse().map_err(|_| bad())?;
+    let lo = check::finite(parts[0]).map_err(|e| bad(&format!("LO: {e}")))?;
+    let hi = check::finite(parts[1]).map_err(|e| bad(&format!("HI: {e}")))?;
     let n: usize = match parts.get(2) {
-        Some(s) => s.trim().parse().map_err(|_| bad())?,
+        Some(s) => check::axis_points(s).map_err(|e| bad(&format!("N: {e}")))?,
         None => 11,
     };
-    if !(lo.is_finite() && hi.is_finite()) || n == 0 {
-        return Err(bad());
+    if hi < lo {
+        return Err(bad("HI is below LO"));
+    }
+    if n > 1 && hi == lo {
+        return Err(bad("HI equals LO: N points of one value"));
     }
     Ok((lo, hi, n))
-}
-
-fn ties(texts: &[String]) -> Result<Vec<Tie>, UserError> {
-    texts.iter().map(|t| Tie::parse(t).map_err(user)).collect()
 }
 
 fn shard(text: &Option<String>) -> Result<Option<Shard>, UserError> {
@@ -386,14 +646,14 @@ pub struct BasinArgs {
     /// Range of the second axis, LO:HI:N (default: z* -/+ 0.5, 21 points).
     #[arg(long, allow_hyphen_values = true)]
     y: Option<String>,
-    /// Steps iterated from each grid point.
-    #[arg(long, default_value_t = 15)]
+    /// Steps iterated from each grid point (1 ..= 10000).
+    #[arg(long, default_value_t = 15, value_parser = basin_steps)]
     steps: usize,
-    /// Converged: back within this distance of z* (max norm).
-    #[arg(long, default_value_t = 1e-4)]
+    /// Converged: back within this distance of z* (max norm), 1e-12 ..= 0.1.
+    #[arg(long, default_value_t = 1e-4, value_parser = check::conv_tol)]
     conv_tol: f64,
-    /// Integrator tolerance of the basin's iterations (coarser than Newton's).
-    #[arg(long, default_value_t = 1e-9)]
+    /// Integrator tolerance of the basin's iterations (coarser than Newton's), 1e-14 ..= 1e-2.
+    #[arg(long, default_value_t = 1e-9, value_parser = check::integrator_tol)]
     basin_rtol: f64,
     /// Only this slice of the grid: K/N.
     #[arg(long)]
@@ -406,12 +666,34 @@ pub struct BasinArgs {
     json: bool,
 }
 
+fn basin_steps(s: &str) -> Result<usize, String> {
+    let n = check::count(s)?;
+    if n > 10_000 {
+        Err("must be at most 10000".into())
+    } else {
+        Ok(n)
+    }
+}
+
 /// `biped basin`.
 pub fn basin(args: &BasinArgs) -> Result<String, UserError> {
     let s = subject(&args.walker)?;
+    // Everything that can be checked before the fixed point is searched.
+    let x = args.x.as_deref().map(|t| range(t, "--x")).transpose()?;
+    let y = args.y.as_deref().map(|t| range(t, "--y")).transpose()?;
+    if let Some(v) = &args.axes {
+        if v.len() != 2 {
+            return Err(UserError(format!(
+                "--axes {}: takes two coordinates",
+                v.join(",")
+            )));
+        }
+    }
+    shard(&args.shard)?;
+    check::out_dir("--out", &args.out)?;
     let fp = find_fixed_point(
         s.map(),
-        &s.guess(&args.walker),
+        &s.guess(&args.walker)?,
         &newton_options(&args.walker),
     )
     .map_err(|e| UserError(format!("no fixed point to take the basin of: {e}")))?;
@@ -419,7 +701,7 @@ pub fn basin(args: &BasinArgs) -> Result<String, UserError> {
     let coarse: Subject = match &s {
         Subject::Simplest(_) => Subject::Simplest(
             SimplestWalker::with_options(
-                args.walker.slope,
+                args.walker.slope(),
                 gait_search::SimplestOptions {
                     rtol: args.basin_rtol,
                     atol: args.basin_rtol,
@@ -462,7 +744,16 @@ pub fn basin(args: &BasinArgs) -> Result<String, UserError> {
             .ok_or_else(|| UserError(format!("--axes: `{t}` is not one of {}", names.join(", "))))
     };
     let axes = match &args.axes {
-        Some(v) if v.len() == 2 => [axis(&v[0])?, axis(&v[1])?],
+        Some(v) if v.len() == 2 => {
+            let a = [axis(&v[0])?, axis(&v[1])?];
+            if a[0] == a[1] {
+                return Err(UserError(format!(
+                    "--axes {}: the same coordinate twice",
+                    v.join(",")
+                )));
+            }
+            a
+        }
         Some(_) => return Err(UserError("--axes takes two coordinates".into())),
         // Default: the first angle and its rate (theta1, dtheta1 at the walker's section).
         None => {
@@ -475,14 +766,8 @@ pub fn basin(args: &BasinArgs) -> Result<String, UserError> {
         }
     };
     let z = &fp.z;
-    let (x0, x1, nx) = match &args.x {
-        Some(t) => range(t, "--x")?,
-        None => (z[axes[0]] - 0.05, z[axes[0]] + 0.05, 21),
-    };
-    let (y0, y1, ny) = match &args.y {
-        Some(t) => range(t, "--y")?,
-        None => (z[axes[1]] - 0.5, z[axes[1]] + 0.5, 21),
-    };
+    let (x0, x1, nx) = x.unwrap_or((z[axes[0]] - 0.05, z[axes[0]] + 0.05, 21));
+    let (y0, y1, ny) = y.unwrap_or((z[axes[1]] - 0.5, z[axes[1]] + 0.5, 21));
     let spec = BasinSpec {
         axes,
         lo: [x0, y0],
@@ -623,8 +908,8 @@ pub struct AtlasArgs {
     /// A tie applied at every point, e.g. "ankle.k_b = 1.8 * ankle.k_a" (repeatable).
     #[arg(long)]
     tie: Vec<String>,
-    /// Steps simulated for the last seed.
-    #[arg(long, default_value_t = 10)]
+    /// Steps simulated for the last seed (at most 10000).
+    #[arg(long, default_value_t = 10, value_parser = settle_steps)]
     settle: usize,
     /// Only this slice of the rows: K/N.
     #[arg(long)]
@@ -637,15 +922,123 @@ pub struct AtlasArgs {
     json: bool,
 }
 
-fn axis_arg(text: &str) -> Result<Axis, UserError> {
+fn settle_steps(s: &str) -> Result<usize, String> {
+    let n = check::count0(s)?;
+    if n > 10_000 {
+        Err("must be at most 10000".into())
+    } else {
+        Ok(n)
+    }
+}
+
+fn axis_arg(flag: &str, text: &str) -> Result<Axis, UserError> {
     let (path, r) = text
         .split_once('=')
-        .ok_or_else(|| UserError(format!("axis `{text}`: expected PATH=LO:HI:N")))?;
-    let (lo, hi, n) = range(r, "axis")?;
+        .ok_or_else(|| UserError(format!("{flag} `{text}`: expected PATH=LO:HI:N")))?;
+    let (lo, hi, n) = range(r, flag)?;
     Ok(Axis {
         path: path.trim().to_string(),
         values: linspace(lo, hi, n),
     })
+}
+
+/// The ties, parsed and checked against a configuration: every field exists, no tie sets a
+/// field twice or one of the `varied` fields, and no chain of ties is circular.
+fn checked_ties(
+    texts: &[String],
+    cfg: &WalkerConfig,
+    varied: &[(&str, &str)],
+) -> Result<Vec<Tie>, UserError> {
+    let ties = texts
+        .iter()
+        .map(|t| Tie::parse(t).map_err(|e| UserError(format!("--tie: {e}"))))
+        .collect::<Result<Vec<_>, _>>()?;
+    let key = |p: &str| gait_search::params::canonical(p);
+    for (tie, text) in ties.iter().zip(texts) {
+        for field in [&tie.target, &tie.source] {
+            gait_search::params::get(cfg, field)
+                .map_err(|e| UserError(format!("--tie `{text}`: {e}")))?;
+        }
+        if key(&tie.target) == key(&tie.source) {
+            return Err(UserError(format!(
+                "--tie `{text}`: circular: `{}` is tied to itself",
+                tie.target
+            )));
+        }
+        for (flag, path) in varied {
+            if key(&tie.target) == key(path) {
+                return Err(UserError(format!(
+                    "--tie `{text}`: sets `{path}`, which {flag} varies"
+                )));
+            }
+        }
+    }
+    for (i, t) in ties.iter().enumerate() {
+        if let Some(j) = ties[..i]
+            .iter()
+            .position(|u| key(&u.target) == key(&t.target))
+        {
+            return Err(UserError(format!(
+                "--tie `{}` and --tie `{}`: both set `{}`",
+                texts[j], texts[i], t.target
+            )));
+        }
+    }
+    // A cycle: following target -> source from a tie comes back to its target.
+    for (t, text) in ties.iter().zip(texts) {
+        let mut cur = key(&t.source);
+        for _ in 0..=ties.len() {
+            if cur == key(&t.target) {
+                return Err(UserError(format!(
+                    "--tie `{text}`: circular: `{}` depends on itself through the ties",
+                    t.target
+                )));
+            }
+            match ties.iter().find(|u| key(&u.target) == cur) {
+                Some(u) => cur = key(&u.source),
+                None => break,
+            }
+        }
+    }
+    Ok(ties)
+}
+
+/// Every value of each axis (the other axis at its first value), with the ties, must give a
+/// valid configuration: refused before any work, naming the axis and the value.
+fn check_axes(cfg: &WalkerConfig, axes: &[(&str, &Axis)], ties: &[Tie]) -> Result<(), UserError> {
+    let key = |p: &str| gait_search::params::canonical(p);
+    for (flag, a) in axes {
+        gait_search::params::get(cfg, &a.path)
+            .map_err(|e| UserError(format!("{flag} {}: {e}", a.path)))?;
+    }
+    if axes.len() == 2 && key(&axes[0].1.path) == key(&axes[1].1.path) {
+        return Err(UserError(format!(
+            "--a {} and --b {}: the same field on both axes",
+            axes[0].1.path, axes[1].1.path
+        )));
+    }
+    for (k, (flag, a)) in axes.iter().enumerate() {
+        for &v in &a.values {
+            let mut values = vec![(a.path.clone(), v)];
+            if axes.len() == 2 {
+                let b = axes[1 - k].1;
+                values.push((b.path.clone(), b.values.first().copied().unwrap_or(0.0)));
+            }
+            let mut c = cfg.clone();
+            gait_search::params::set_with_ties(&mut c, &values, ties).map_err(|e| {
+                UserError(format!(
+                    "{flag} {}={v}: not a valid configuration{}: {e}",
+                    a.path,
+                    if ties.is_empty() {
+                        ""
+                    } else {
+                        " (with the ties)"
+                    }
+                ))
+            })?;
+        }
+    }
+    Ok(())
 }
 
 fn run_atlas(args: &AtlasArgs, axes: Vec<Axis>, name: &str) -> Result<String, UserError> {
@@ -655,14 +1048,24 @@ fn run_atlas(args: &AtlasArgs, axes: Vec<Axis>, name: &str) -> Result<String, Us
     if let Some(g) = &args.walker.guess {
         base.start.z = g.clone();
     }
+    let flags = ["--a", "--b"];
+    let varied: Vec<(&str, &str)> = axes
+        .iter()
+        .zip(flags)
+        .map(|(a, f)| (f, a.path.as_str()))
+        .collect();
+    let ties = checked_ties(&args.tie, &base, &varied)?;
+    let named: Vec<(&str, &Axis)> = axes.iter().zip(flags).map(|(a, f)| (f, a)).collect();
+    check_axes(&base, &named, &ties)?;
     let spec = AtlasSpec {
         axes,
-        ties: ties(&args.tie)?,
+        ties,
         newton: newton_options(&args.walker),
         map: map_options(&args.walker)?,
         settle_steps: args.settle,
     };
     let sh = shard(&args.shard)?;
+    check::out_dir("--out", &args.out)?;
     let rows = spec.axes[0].values.len();
     let cols = spec.axes.get(1).map_or(1, |a| a.values.len());
     let total = (0..rows).filter(|&i| sh.is_none_or(|s| s.owns(i))).count() * cols;
@@ -685,18 +1088,23 @@ fn run_atlas(args: &AtlasArgs, axes: Vec<Axis>, name: &str) -> Result<String, Us
 
 /// `biped atlas`.
 pub fn atlas(args: &AtlasArgs) -> Result<String, UserError> {
-    let a = axis_arg(args.a.as_deref().unwrap_or("ankle.k_a=10:110:11"))?;
+    let a = axis_arg("--a", args.a.as_deref().unwrap_or("ankle.k_a=10:110:11"))?;
     let mut axes = vec![a];
     match args.b.as_deref() {
         Some("none") => {}
-        b => axes.push(axis_arg(b.unwrap_or("ankle.k_b=10:110:11"))?),
+        b => axes.push(axis_arg("--b", b.unwrap_or("ankle.k_b=10:110:11"))?),
     }
     run_atlas(args, axes, "atlas")
 }
 
 /// `biped sweep`: one axis, every value on its own.
 pub fn sweep(args: &AtlasArgs) -> Result<String, UserError> {
-    let a = axis_arg(args.a.as_deref().unwrap_or("ankle.k_a=10:70:13"))?;
+    if let Some(b) = &args.b {
+        return Err(UserError(format!(
+            "--b {b}: sweep varies one axis (--a); use atlas for two"
+        )));
+    }
+    let a = axis_arg("--a", args.a.as_deref().unwrap_or("ankle.k_a=10:70:13"))?;
     run_atlas(args, vec![a], "sweep")
 }
 
@@ -842,19 +1250,19 @@ pub struct ContinueArgs {
     #[arg(long, default_value = "ankle.k_a")]
     param: String,
     /// The value to reach.
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_hyphen_values = true, value_parser = check::finite)]
     to: f64,
     /// First step.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, value_parser = check::positive)]
     step: f64,
     /// Smallest step.
-    #[arg(long, default_value_t = 1e-3)]
+    #[arg(long, default_value_t = 1e-3, value_parser = check::positive)]
     min_step: f64,
     /// Largest step.
-    #[arg(long, default_value_t = 5.0)]
+    #[arg(long, default_value_t = 5.0, value_parser = check::positive)]
     max_step: f64,
-    /// Most points.
-    #[arg(long, default_value_t = 500)]
+    /// Most points (at most 100000).
+    #[arg(long, default_value_t = 500, value_parser = max_points)]
     max_points: usize,
     /// Ties, e.g. "ankle.k_b = 1.8 * ankle.k_a" (repeatable).
     #[arg(long)]
@@ -867,6 +1275,15 @@ pub struct ContinueArgs {
     json: bool,
 }
 
+fn max_points(s: &str) -> Result<usize, String> {
+    let n = check::count(s)?;
+    if n > 100_000 {
+        Err("must be at most 100000".into())
+    } else {
+        Ok(n)
+    }
+}
+
 /// `biped continue`.
 pub fn continuation(args: &ContinueArgs) -> Result<String, UserError> {
     let (cfg, label) = field_config(&args.walker)?;
@@ -875,9 +1292,40 @@ pub fn continuation(args: &ContinueArgs) -> Result<String, UserError> {
         .guess
         .clone()
         .unwrap_or_else(|| cfg.start.z.clone());
+    let ties = checked_ties(&args.tie, &cfg, &[("--param", args.param.as_str())])?;
+    let p0 = gait_search::params::get(&cfg, &args.param)
+        .map_err(|e| UserError(format!("--param {}: {e}", args.param)))?;
+    let mut end = cfg.clone();
+    gait_search::params::set_with_ties(&mut end, &[(args.param.clone(), args.to)], &ties).map_err(
+        |e| {
+            UserError(format!(
+                "--to {}: {} = {} is not a valid configuration: {e}",
+                args.to, args.param, args.to
+            ))
+        },
+    )?;
+    if args.to == p0 {
+        return Err(UserError(format!(
+            "--to {}: {} is already {p0}: nothing to continue",
+            args.to, args.param
+        )));
+    }
+    if args.min_step > args.max_step {
+        return Err(UserError(format!(
+            "--min-step {} is over --max-step {}",
+            args.min_step, args.max_step
+        )));
+    }
+    if args.step < args.min_step || args.step > args.max_step {
+        return Err(UserError(format!(
+            "--step {}: must lie between --min-step {} and --max-step {}",
+            args.step, args.min_step, args.max_step
+        )));
+    }
+    check::out_dir("--out", &args.out)?;
     let spec = ContinuationSpec {
         param: args.param.clone(),
-        ties: ties(&args.tie)?,
+        ties,
         to: args.to,
         step: args.step,
         min_step: args.min_step,
@@ -886,16 +1334,25 @@ pub fn continuation(args: &ContinueArgs) -> Result<String, UserError> {
         newton: newton_options(&args.walker),
         map: map_options(&args.walker)?,
     };
-    let verbose = std::io::stderr().is_terminal();
+    let progress = Progress::new("continue");
+    let count = std::cell::Cell::new(0usize);
     let show = |p: &gait_search::continuation::BranchPoint| {
-        if verbose {
-            eprintln!(
-                "  {} = {:.4}: gait {} |lambda| {:.3}",
-                args.param, p.p, p.gait, p.max_multiplier
-            );
-        }
+        count.set(count.get() + 1);
+        progress.report(
+            &format!(
+                "point {}: {} = {:.4}, gait {}, |lambda| {:.3}",
+                count.get(),
+                args.param,
+                p.p,
+                p.gait,
+                p.max_multiplier
+            ),
+            true,
+        );
     };
-    let branch = continue_branch(&cfg, &z0, &spec, &show).map_err(user)?;
+    let branch = continue_branch(&cfg, &z0, &spec, &show);
+    progress.finish();
+    let branch = branch.map_err(user)?;
     write_branch(&branch, &args.out, &label)?;
     if args.json {
         return Ok(format!(
@@ -1025,10 +1482,10 @@ pub fn merge(args: &MergeArgs) -> Result<String, UserError> {
 #[derive(Args, Debug)]
 pub struct ActuationArgs {
     /// Target K_a, N m/rad (default: the paper's for the gait).
-    #[arg(long)]
+    #[arg(long, value_parser = check::non_negative)]
     ka: Option<f64>,
     /// Target K_b, N m/rad (default: the paper's for the gait).
-    #[arg(long)]
+    #[arg(long, value_parser = check::non_negative)]
     kb: Option<f64>,
     /// The walking configuration the homotopy starts from (its schedule, stiffness and start;
     /// the rest of the walker is kept): a preset name.
@@ -1038,29 +1495,29 @@ pub struct ActuationArgs {
     #[arg(long)]
     from_config: Option<PathBuf>,
     /// Target gait, 1..5.
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(u8).range(1..=5))]
     gait: u8,
     /// Optional target velocity, l/s.
-    #[arg(long)]
+    #[arg(long, value_parser = check::positive)]
     velocity: Option<f64>,
     /// Seed of the search.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Homotopy stages in stiffness.
-    #[arg(long, default_value_t = 10)]
+    /// Homotopy stages in stiffness (1 ..= 10000).
+    #[arg(long, default_value_t = 10, value_parser = budget)]
     stages: usize,
-    /// Evaluations at the target stiffness.
-    #[arg(long, default_value_t = 240)]
+    /// Evaluations at the target stiffness (1 ..= 10000).
+    #[arg(long, default_value_t = 240, value_parser = budget)]
     budget: usize,
-    /// Most evaluations spent adapting the schedule at one homotopy step.
-    #[arg(long, default_value_t = 48)]
+    /// Most evaluations spent adapting the schedule at one homotopy step (1 ..= 10000).
+    #[arg(long, default_value_t = 48, value_parser = budget)]
     stage_budget: usize,
     /// Initial step of the evolution strategy, N m.
-    #[arg(long, default_value_t = 0.3)]
+    #[arg(long, default_value_t = 0.3, value_parser = check::positive)]
     sigma: f64,
     /// Total mass M, kg (default: the base configuration's); the base's torques and
     /// stiffnesses are scaled by M / M_base so that it walks the same gait.
-    #[arg(long)]
+    #[arg(long, value_parser = check::positive)]
     mass: Option<f64>,
     /// Where to write the found configuration (TOML).
     #[arg(long)]
@@ -1070,8 +1527,18 @@ pub struct ActuationArgs {
     json: bool,
 }
 
+fn budget(s: &str) -> Result<usize, String> {
+    let n = check::count(s)?;
+    if n > 10_000 {
+        Err("must be at most 10000".into())
+    } else {
+        Ok(n)
+    }
+}
+
 /// `biped search-actuation`.
 pub fn search_actuation(args: &ActuationArgs) -> Result<String, UserError> {
+    check::out_file("--out", &args.out)?;
     if !(1..=5).contains(&args.gait) {
         return Err(UserError(format!("--gait {}: expected 1..5", args.gait)));
     }
@@ -1094,9 +1561,6 @@ pub fn search_actuation(args: &ActuationArgs) -> Result<String, UserError> {
     };
     let mut base = load_sim_config(&from)?;
     if let Some(m) = args.mass {
-        if !(m.is_finite() && m > 0.0) {
-            return Err(UserError(format!("--mass {m}: must be positive")));
-        }
         // Dynamic similarity: with every torque and stiffness scaled by M'/M the base walks the
         // same gait (all forces scale with M), so the homotopy starts from a gait that exists.
         let k = m / base.walker.total_mass;
@@ -1124,13 +1588,10 @@ pub fn search_actuation(args: &ActuationArgs) -> Result<String, UserError> {
         sigma: args.sigma,
         ..Default::default()
     };
-    let verbose = std::io::stderr().is_terminal();
-    let log = |s: &str| {
-        if verbose {
-            eprintln!("{s}");
-        }
-    };
+    let progress = Progress::new("search-actuation");
+    let log = |s: &str| progress.report(s, true);
     let res = gait_search::actuation::search_actuation(&base, &spec, &log);
+    progress.finish();
     let mut cfg = res.config.clone();
     cfg.description = format!(
         "Gait {} search (seed {}, from `{}`): {} at K_a = {}, K_b = {}, M = {} kg: gait {:?}{}, \
