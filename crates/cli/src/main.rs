@@ -150,7 +150,7 @@ pub const MAX_CONFIG_BYTES: u64 = 1 << 20;
 /// at most [`MAX_CONFIG_BYTES`], read with that bound whatever the metadata said.
 fn read(path: &Path) -> Result<String, UserError> {
     use std::io::Read;
-    let bad = |why: String| UserError(format!("{}: {why}", path.display()));
+    let bad = |why: String| UserError(format!("config file {}: {why}", path.display()));
     let meta = std::fs::metadata(path).map_err(|e| bad(format!("cannot read: {e}")))?;
     if !meta.is_file() {
         return Err(bad(

@@ -241,12 +241,25 @@ impl Subject {
             }
             return Ok(g.clone());
         }
-        Ok(match self {
+        let start = match self {
             Subject::Simplest(_) => SimplestWalker::asymptotic_gait(args.slope()).to_vec(),
             Subject::Compass(m, _) => m.start().to_vec(),
             Subject::Walker(m, _, _) => m.start().to_vec(),
             Subject::Section(m, _, _) => m.start().to_vec(),
-        })
+        };
+        if start.len() != names.len() {
+            let why = format!(
+                "the section has {} coordinates ({}), the configuration's start.z {}; give --guess",
+                names.len(),
+                names.join(", "),
+                start.len()
+            );
+            return Err(UserError(match args.trailing {
+                Some(t) => format!("--trailing {}: {why}", t.name()),
+                None => format!("start.z: {why}"),
+            }));
+        }
+        Ok(start)
     }
 }
 
@@ -628,7 +641,10 @@ fn range(text: &str, what: &str) -> Result<(f64, f64, usize), UserError> {
 }
 
 fn shard(text: &Option<String>) -> Result<Option<Shard>, UserError> {
-    text.as_deref().map(Shard::parse).transpose().map_err(user)
+    text.as_deref()
+        .map(Shard::parse)
+        .transpose()
+        .map_err(|e| UserError(format!("--shard: {e}")))
 }
 
 /// Arguments of `biped basin`.
@@ -935,7 +951,7 @@ fn axis_arg(flag: &str, text: &str) -> Result<Axis, UserError> {
     let (path, r) = text
         .split_once('=')
         .ok_or_else(|| UserError(format!("{flag} `{text}`: expected PATH=LO:HI:N")))?;
-    let (lo, hi, n) = range(r, flag)?;
+    let (lo, hi, n) = range(r, &format!("{flag} {}", path.trim()))?;
     Ok(Axis {
         path: path.trim().to_string(),
         values: linspace(lo, hi, n),
