@@ -273,6 +273,17 @@ impl SimOptions {
                 "must be at most 1000 s",
             ));
         }
+        if self.max_step_time / self.max_step > 1e5 {
+            return Err(PhaseError::invalid(
+                "sim.max_step",
+                self.max_step,
+                &format!(
+                    "must be at least sim.max_step_time / 1e5 = {} s: a step of the walker \
+                     must not take over 1e5 integrator steps",
+                    self.max_step_time / 1e5
+                ),
+            ));
+        }
         if self.fall_angle > std::f64::consts::PI {
             return Err(PhaseError::invalid(
                 "sim.fall_angle",
@@ -489,6 +500,12 @@ impl WalkerConfig {
         {
             return Err(PhaseError::InvalidStart {
                 reason: format!("start.z[{i}] = {v} is not finite"),
+            });
+        }
+        let max = crate::section::MAX_STATE_VALUE;
+        if let Some((i, v)) = self.start.z.iter().enumerate().find(|(_, v)| v.abs() > max) {
+            return Err(PhaseError::InvalidStart {
+                reason: format!("start.z[{i}] = {v}: over {max:e} in magnitude"),
             });
         }
         Ok(())

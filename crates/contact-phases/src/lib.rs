@@ -49,5 +49,7 @@ pub use record::{
     classify, Chatter, EventRecord, Failure, FailureKind, GaitClass, Ledger, PhaseEntry, Sample,
     StepRecord, GAITS,
 };
-pub use section::{section_from_state, section_names, state_from_section, FullState};
-pub use sim::{Simulation, Simulator, ARM_MARGIN};
+pub use section::{
+    section_from_state, section_names, state_from_section, FullState, MAX_STATE_VALUE,
+};
+pub use sim::{Simulation, Simulator, ARM_MARGIN, MAX_INTEGRATOR_STEPS};

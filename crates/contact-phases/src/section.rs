@@ -53,6 +53,11 @@ fn bad(reason: String) -> PhaseError {
     PhaseError::InvalidStart { reason }
 }
 
+/// The largest magnitude of a section coordinate or a generalized velocity accepted as a
+/// starting state (rad, rad/s, l/s): far beyond any walker's, and small enough that the
+/// integrator's step control keeps a step's work bounded (at 1e13 rad/s it crawls).
+pub const MAX_STATE_VALUE: f64 = 1e6;
+
 /// Build the full state at the section from `z` (stance ankle at the origin, `t = 0`).
 pub fn state_from_section(
     walker: &Walker,
@@ -75,6 +80,15 @@ pub fn state_from_section(
     }
     if let Some(v) = z.iter().find(|v| !v.is_finite()) {
         return Err(bad(format!("z holds a non-finite value {v}")));
+    }
+    if let Some((i, v)) = z
+        .iter()
+        .enumerate()
+        .find(|(_, v)| v.abs() > MAX_STATE_VALUE)
+    {
+        return Err(bad(format!(
+            "z[{i}] = {v}: over {MAX_STATE_VALUE:e} in magnitude (rad, rad/s), no walker's state"
+        )));
     }
     if !flat_feet && trailing != ContactKind::Air {
         return Err(bad(

@@ -43,7 +43,7 @@ use crate::hybrid::{
 use crate::record::{
     classify, Chatter, EventRecord, Failure, FailureKind, Ledger, PhaseEntry, Sample, StepRecord,
 };
-use crate::section::{section_from_state, state_from_section, FullState};
+use crate::section::{section_from_state, state_from_section, FullState, MAX_STATE_VALUE};
 
 /// The swing foot is armed once its ankle is `ARM_MARGIN * l` ahead of the stance ankle. For
 /// knee-less legs the swing foot passes ground level exactly when the ankles pass each other
@@ -268,6 +268,11 @@ pub struct Simulation {
     pub final_state: Option<FullState>,
 }
 
+/// The most accepted integrator steps in one step of the walker: past it the step fails
+/// (`numerical`), so that a stiff configuration (a spring too strong for its masses, where an
+/// explicit integrator crawls) costs bounded work. Typical steps take a few hundred.
+pub const MAX_INTEGRATOR_STEPS: usize = 200_000;
+
 /// The hybrid walker, ready to simulate. Immutable; share it between threads.
 #[derive(Debug, Clone)]
 pub struct Simulator {
@@ -400,6 +405,11 @@ impl Simulator {
         if !(s.t.is_finite() && s.q.iter().chain(&s.qd).all(|v| v.is_finite())) {
             return Err(PhaseError::InvalidStart {
                 reason: "the state holds a non-finite value".into(),
+            });
+        }
+        if let Some(v) = s.qd.iter().find(|v| v.abs() > MAX_STATE_VALUE) {
+            return Err(PhaseError::InvalidStart {
+                reason: format!("a velocity of {v}: over {MAX_STATE_VALUE:e} in magnitude"),
             });
         }
         s.hybrid.constraints(&self.walker)?;
@@ -1278,6 +1288,8 @@ impl<'a> StepRun<'a> {
         let n = sim.walker.dof();
         let o = sim.config.sim;
         let mut next_sample = self.st.t;
+        // Accepted integrator steps in this step of the walker (all phases).
+        let mut integrator_steps = 0usize;
         match self.settle() {
             Ok(released) if !released.is_empty() => self.events.push(EventRecord {
                 t: 0.0,
@@ -1327,6 +1339,19 @@ impl<'a> StepRun<'a> {
             let event = loop {
                 match solver.step(&mut sys, t_max) {
                     Ok(StopReason::InternalStep) => {
+                        integrator_steps += 1;
+                        if integrator_steps > MAX_INTEGRATOR_STEPS {
+                            self.st.t = solver.t();
+                            self.fail(
+                                FailureKind::Numerical,
+                                format!(
+                                    "over {MAX_INTEGRATOR_STEPS} integrator steps in one step \
+                                     (a stiff walker: a spring or damper too strong for its \
+                                     masses?)"
+                                ),
+                            );
+                            return None;
+                        }
                         let yy = solver.y().to_vec();
                         self.observe(&mut sys, &yy);
                         if let Some(s) = samples.as_deref_mut() {

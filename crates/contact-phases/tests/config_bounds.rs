@@ -30,6 +30,41 @@ fn out_of_domain_fields_are_refused_by_name() {
     refused(|c| c.sim.stop_energy = 5.0, "sim.stop_energy");
     refused(|c| c.sim.fall_angle = 10.0, "sim.fall_angle");
     refused(|c| c.sim.max_events = 10_000_000, "sim.max_events");
+    // Consistent with each other: a step may not need over 1e5 integrator steps by max_step.
+    refused(
+        |c| {
+            c.sim.max_step_time = 100.0;
+            c.sim.max_step = 1e-4;
+        },
+        "sim.max_step",
+    );
+}
+
+#[test]
+fn absurd_start_states_are_refused() {
+    let mut c = WalkerConfig::preset("gait5").unwrap();
+    c.start.z[3] = 1e13;
+    let e = c.validate().unwrap_err();
+    assert!(matches!(e, PhaseError::InvalidStart { .. }), "{e:?}");
+    assert!(e.to_string().contains("start.z[3]"), "{e}");
+    let sim = Simulator::new(WalkerConfig::preset("gait5").unwrap()).unwrap();
+    let e = sim
+        .state_from_section(c.start.trailing, &c.start.z)
+        .unwrap_err();
+    assert!(e.to_string().contains("z[3]"), "{e}");
+}
+
+#[test]
+fn a_stiff_walker_fails_its_step_in_bounded_work() {
+    // A knee spring of 1e308 N m/rad: the explicit integrator crawls; the step fails
+    // (numerical) after MAX_INTEGRATOR_STEPS instead of running for hours.
+    let mut c = WalkerConfig::preset("gait5").unwrap();
+    c.walker.knee.stiffness = 1e308;
+    let sim = Simulator::new(c).unwrap();
+    let run = sim.simulate(&sim.start_state().unwrap(), 1).unwrap();
+    let f = run.steps[0].failure.as_ref().expect("a failure");
+    assert_eq!(f.kind.name(), "numerical", "{f:?}");
+    assert!(f.detail.contains("integrator steps"), "{}", f.detail);
 }
 
 #[test]
