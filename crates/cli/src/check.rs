@@ -41,6 +41,18 @@ pub fn non_negative(s: &str) -> Result<f64, String> {
     }
 }
 
+/// A coordinate of a section state: finite and at most `contact_phases::MAX_STATE_VALUE` in
+/// magnitude.
+pub fn state_value(s: &str) -> Result<f64, String> {
+    let v = finite(s)?;
+    let max = contact_phases::MAX_STATE_VALUE;
+    if v.abs() > max {
+        Err(format!("over {max:e} in magnitude: no walker's state"))
+    } else {
+        Ok(v)
+    }
+}
+
 fn integer(s: &str) -> Result<usize, String> {
     let t = s.trim();
     if t.starts_with('-') {

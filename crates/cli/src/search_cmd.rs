@@ -121,7 +121,7 @@ pub struct WalkerArgs {
     trailing: Option<TrailingArg>,
     /// Starting guess of the fixed point, comma separated (default: the configuration's start,
     /// or Garcia's asymptotic estimate for the simplest walker).
-    #[arg(long, value_delimiter = ',', allow_hyphen_values = true, value_parser = check::finite)]
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true, value_parser = check::state_value)]
     guess: Option<Vec<f64>>,
     /// Newton tolerance on |P(z) - z|, 1e-15 ..= 1e-3.
     #[arg(long, default_value_t = DEFAULT_TOL, value_parser = check::newton_tol)]
@@ -316,7 +316,21 @@ fn field_config(args: &WalkerArgs) -> Result<(WalkerConfig, String), UserError> 
             sec.name()
         )));
     }
-    base_config(args)
+    let (cfg, label) = base_config(args)?;
+    if let Some(g) = &args.guess {
+        let map = WalkerMap::with_options(cfg.clone(), map_options(args)?).map_err(user)?;
+        let names = map.names();
+        if g.len() != names.len() {
+            return Err(UserError(format!(
+                "--guess {}: expected {} values ({}), got {}",
+                join(g),
+                names.len(),
+                names.join(", "),
+                g.len()
+            )));
+        }
+    }
+    Ok((cfg, label))
 }
 
 fn base_config(args: &WalkerArgs) -> Result<(WalkerConfig, String), UserError> {

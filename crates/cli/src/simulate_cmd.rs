@@ -24,7 +24,7 @@ pub struct SimulateArgs {
     #[arg(long, default_value_t = 10, value_parser = crate::check::count)]
     steps: usize,
     /// Starting section state, comma separated (default: the configuration's `[start]`).
-    #[arg(long, value_delimiter = ',', allow_hyphen_values = true, value_parser = crate::check::finite)]
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true, value_parser = crate::check::state_value)]
     z: Option<Vec<f64>>,
     /// Trailing-foot contact at the start (default: the configuration's).
     #[arg(long, value_enum)]

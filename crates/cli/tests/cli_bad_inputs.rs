@@ -489,6 +489,30 @@ fn cases(dir: &std::path::Path) -> Vec<Case> {
             2,
             &["--trailing", "toe"],
         ),
+        c(
+            &["fixed-point", "--guess", "1e13,0,0,0"],
+            2,
+            &["--guess", "1e13"],
+        ),
+        c(&["simulate", "--z", "0.1,0.2,0,1e13"], 2, &["--z", "1e13"]),
+        c(
+            &[
+                "sweep",
+                "--a",
+                "ankle.k_a=10:20:2",
+                "--guess",
+                "1,2",
+                "--out",
+                &out,
+            ],
+            2,
+            &["--guess", "1,2", "4 values"],
+        ),
+        c(
+            &["continue", "--to", "30", "--guess", "1,2", "--out", &out],
+            2,
+            &["--guess", "1,2", "4 values"],
+        ),
         c(&["fixed-point", "--guess", "0.5,0.5,0,0"], 1, &[]),
         c(&["fixed-point", "--guess", "0.5,0.5,0,0", "--json"], 1, &[]),
         c(
