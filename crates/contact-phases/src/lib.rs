@@ -37,9 +37,10 @@ pub mod record;
 pub mod section;
 pub mod sim;
 
+pub use config::tolerance_problem;
 pub use config::{
     Arming, ArrivalAnkle, HipSchedule, Method, SectionEvent, SimOptions, Start, TouchdownRule,
-    WalkerConfig, PAPER_STIFFNESS, PRESETS,
+    WalkerConfig, MAX_TOL, MIN_TOL, PAPER_STIFFNESS, PRESETS,
 };
 pub use error::PhaseError;
 pub use gsection::{general_section, general_state, GeneralSection};
@@ -48,5 +49,7 @@ pub use record::{
     classify, Chatter, EventRecord, Failure, FailureKind, GaitClass, Ledger, PhaseEntry, Sample,
     StepRecord, GAITS,
 };
-pub use section::{section_from_state, section_names, state_from_section, FullState};
-pub use sim::{Simulation, Simulator, ARM_MARGIN};
+pub use section::{
+    section_from_state, section_names, state_from_section, FullState, MAX_STATE_VALUE,
+};
+pub use sim::{Simulation, Simulator, Walk, ARM_MARGIN, MAX_INTEGRATOR_STEPS};

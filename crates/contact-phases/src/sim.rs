@@ -29,6 +29,8 @@ use biped_model::{
     Constraint, ConstraintSet, FeetKind, JointTorques, Leg, ModelError, Point, Stabilization,
     Walker, Workspace,
 };
+use std::ops::ControlFlow;
+
 use integrators::{Advance, Direction, Guard, Observer, Solver, SolverOptions, Stepper, System};
 
 use crate::config::{Arming, ArrivalAnkle, SectionEvent, TouchdownRule, WalkerConfig};
@@ -40,7 +42,7 @@ use crate::hybrid::{
 use crate::record::{
     classify, Chatter, EventRecord, Failure, FailureKind, Ledger, PhaseEntry, Sample, StepRecord,
 };
-use crate::section::{section_from_state, state_from_section, FullState};
+use crate::section::{section_from_state, state_from_section, FullState, MAX_STATE_VALUE};
 
 /// The swing foot is armed once its ankle is `ARM_MARGIN * l` ahead of the stance ankle. For
 /// knee-less legs the swing foot passes ground level exactly when the ankles pass each other
@@ -284,6 +286,67 @@ pub struct Simulation {
     pub final_state: Option<FullState>,
 }
 
+/// A walk in progress ([`Simulator::walk`]): the state at the last section reached,
+/// re-originated (see [`Simulator::reoriginate`]) with the distance walked kept on the side, and
+/// one integrator for every phase of every step (reset at each event, its buffers kept).
+pub struct Walk<'a> {
+    sim: &'a Simulator,
+    state: FullState,
+    offset: f64,
+    index: usize,
+    solver: Option<Solver>,
+    final_state: Option<FullState>,
+    ended: bool,
+}
+
+impl Walk<'_> {
+    /// The next step: its record (with `sim.sample_dt > 0` its dense samples are appended to
+    /// `samples`, in the ground frame of the start), or `None` once a step has failed or found
+    /// no next section: a failure is the last record returned.
+    pub fn next_step(&mut self, samples: &mut Vec<Sample>) -> Option<StepRecord> {
+        if self.ended {
+            return None;
+        }
+        let sim = self.sim;
+        let x_h = sim.walker.coords().x_h;
+        let want = sim.config.sim.sample_dt > 0.0;
+        let first = samples.len();
+        let out = if want { Some(&mut *samples) } else { None };
+        let (rec, next) = sim.step_inner(&self.state, self.index, out, &mut self.solver);
+        for s in &mut samples[first..] {
+            s.q[x_h] += self.offset;
+        }
+        self.index += 1;
+        match next {
+            Some(mut s) if rec.failure.is_none() => {
+                let mut absolute = s.clone();
+                shift_x(&mut absolute, x_h, self.offset);
+                self.final_state = Some(absolute);
+                self.offset += sim.reoriginate(&mut s);
+                self.state = s;
+            }
+            _ => self.ended = true,
+        }
+        Some(rec)
+    }
+
+    /// The state at the last section reached, in the ground frame of the start (`None` before
+    /// the first step ends).
+    pub fn final_state(&self) -> Option<&FullState> {
+        self.final_state.as_ref()
+    }
+
+    /// Steps taken so far.
+    pub fn steps_taken(&self) -> usize {
+        self.index
+    }
+}
+
+/// The most accepted integrator steps in one step of the walker: past it the step fails
+/// (`numerical`), so that a stiff configuration (a spring too strong for its masses, where an
+/// explicit integrator crawls) costs bounded work. Typical steps take a few hundred.
+pub const MAX_INTEGRATOR_STEPS: usize = 200_000;
+
 /// The hybrid walker, ready to simulate. Immutable; share it between threads.
 #[derive(Debug, Clone)]
 pub struct Simulator {
@@ -364,39 +427,38 @@ impl Simulator {
     /// `start` itself is re-originated first (a no-op for a state built at the section), so a
     /// walk can be continued from a far `final_state`.
     pub fn simulate(&self, start: &FullState, steps: usize) -> Result<Simulation, PhaseError> {
-        self.check_state(start)?;
-        let mut sim = Simulation {
-            steps: Vec::new(),
-            samples: Vec::new(),
-            final_state: None,
-        };
-        let x_h = self.walker.coords().x_h;
-        let mut state = start.clone();
-        let mut offset = self.reoriginate(&mut state);
-        // One integrator for the whole walk: reset at every event, its buffers kept.
-        let mut solver = None;
-        for k in 0..steps {
-            let want = self.config.sim.sample_dt > 0.0;
-            let first = sim.samples.len();
-            let samples = if want { Some(&mut sim.samples) } else { None };
-            let (rec, next) = self.step_inner(&state, k, samples, &mut solver);
-            for s in &mut sim.samples[first..] {
-                s.q[x_h] += offset;
-            }
-            let failed = rec.failure.is_some();
-            sim.steps.push(rec);
-            match next {
-                Some(mut s) if !failed => {
-                    let mut absolute = s.clone();
-                    shift_x(&mut absolute, x_h, offset);
-                    sim.final_state = Some(absolute);
-                    offset += self.reoriginate(&mut s);
-                    state = s;
-                }
-                _ => break,
+        let mut walk = self.walk(start)?;
+        let mut samples = Vec::new();
+        let mut records = Vec::new();
+        for _ in 0..steps {
+            match walk.next_step(&mut samples) {
+                Some(rec) => records.push(rec),
+                None => break,
             }
         }
-        Ok(sim)
+        Ok(Simulation {
+            steps: records,
+            samples,
+            final_state: walk.final_state().cloned(),
+        })
+    }
+
+    /// A walk from `start`, taken one step at a time by [`Walk::next_step`]: what
+    /// [`Simulator::simulate`] does (the same records, samples and final state, bit for bit),
+    /// for a caller that streams a walk or does not keep all of it in memory.
+    pub fn walk(&self, start: &FullState) -> Result<Walk<'_>, PhaseError> {
+        self.check_state(start)?;
+        let mut state = start.clone();
+        let offset = self.reoriginate(&mut state);
+        Ok(Walk {
+            sim: self,
+            state,
+            offset,
+            index: 0,
+            solver: None,
+            final_state: None,
+            ended: false,
+        })
     }
 
     /// Move the ground frame of `state` along the ground so that its stance ankle (leg 1) is
@@ -452,6 +514,11 @@ impl Simulator {
         if !(s.t.is_finite() && s.q.iter().chain(&s.qd).all(|v| v.is_finite())) {
             return Err(PhaseError::InvalidStart {
                 reason: "the state holds a non-finite value".into(),
+            });
+        }
+        if let Some(v) = s.qd.iter().find(|v| v.abs() > MAX_STATE_VALUE) {
+            return Err(PhaseError::InvalidStart {
+                reason: format!("a velocity of {v}: over {MAX_STATE_VALUE:e} in magnitude"),
             });
         }
         s.hybrid.constraints(&self.walker)?;
@@ -638,14 +705,22 @@ struct Watch<'r, 'a, 's> {
     run: &'r mut StepRun<'a>,
     samples: Option<&'s mut Vec<Sample>>,
     next_sample: &'r mut f64,
+    /// Accepted integrator steps so far in this walker step, bounded by
+    /// [`MAX_INTEGRATOR_STEPS`].
+    steps: &'r mut usize,
 }
 
 impl<'p> Observer<PhaseSystem<'p>> for Watch<'_, '_, '_> {
-    fn on_step(&mut self, sys: &mut PhaseSystem<'p>, solver: &mut Solver) {
+    fn on_step(&mut self, sys: &mut PhaseSystem<'p>, solver: &mut Solver) -> ControlFlow<()> {
+        *self.steps += 1;
+        if *self.steps > MAX_INTEGRATOR_STEPS {
+            return ControlFlow::Break(());
+        }
         self.run.observe(sys, solver.y());
         if let Some(s) = self.samples.as_deref_mut() {
             self.run.sample(solver, sys, self.next_sample, s);
         }
+        ControlFlow::Continue(())
     }
 }
 
@@ -1314,7 +1389,13 @@ impl<'a> StepRun<'a> {
         solver: &mut Option<Solver>,
     ) -> Option<FullState> {
         if solver.is_none() {
-            match Solver::new(&SolverOptions::from(&self.sim.config.sim)) {
+            // The work bound of a step is MAX_INTEGRATOR_STEPS accepted steps (counted by the
+            // observer, across phases); the solver's own attempt budget per phase lies above it.
+            let opts = SolverOptions {
+                max_steps: 4 * MAX_INTEGRATOR_STEPS,
+                ..SolverOptions::from(&self.sim.config.sim)
+            };
+            match Solver::new(&opts) {
                 Ok(s) => *solver = Some(s),
                 Err(e) => {
                     self.fail(FailureKind::Numerical, e.to_string());
@@ -1336,6 +1417,8 @@ impl<'a> StepRun<'a> {
         let n = sim.walker.dof();
         let o = sim.config.sim;
         let mut next_sample = self.st.t;
+        // Accepted integrator steps in this step of the walker (all phases).
+        let mut integrator_steps = 0usize;
         match self.settle() {
             Ok(released) if !released.is_empty() => self.events.push(EventRecord {
                 t: 0.0,
@@ -1386,10 +1469,23 @@ impl<'a> StepRun<'a> {
                 run: &mut *self,
                 samples: samples.as_deref_mut(),
                 next_sample: &mut next_sample,
+                steps: &mut integrator_steps,
             };
             let event = match solver.advance(&mut sys, t_max, &mut watch) {
                 Ok(Advance::Event(e)) => Some(e),
                 Ok(Advance::StopTime) => None,
+                Ok(Advance::Interrupted) => {
+                    self.st.t = solver.t();
+                    self.fail(
+                        FailureKind::Numerical,
+                        format!(
+                            "over {MAX_INTEGRATOR_STEPS} integrator steps in one step \
+                             (a stiff walker: a spring or damper too strong for its \
+                             masses?)"
+                        ),
+                    );
+                    return None;
+                }
                 Err(e) => {
                     let detail = sys
                         .error

@@ -527,7 +527,8 @@ impl CompassGait {
         loop {
             let event = match solver.advance(&mut sys, t_end, &mut ()) {
                 Ok(Advance::Event(e)) => e,
-                Ok(Advance::StopTime) => {
+                // (`()` never interrupts.)
+                Ok(Advance::StopTime | Advance::Interrupted) => {
                     return fail(
                         FailureKind::StepTime,
                         solver.t(),

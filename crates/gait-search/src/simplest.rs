@@ -293,7 +293,8 @@ impl SimplestWalker {
         loop {
             let event = match solver.advance(&mut sys, t_end, &mut ()) {
                 Ok(Advance::Event(e)) => e,
-                Ok(Advance::StopTime) => {
+                // (`()` never interrupts.)
+                Ok(Advance::StopTime | Advance::Interrupted) => {
                     return Err(MapFailure::StepFailed {
                         kind: FailureKind::StepTime,
                         t: solver.t(),

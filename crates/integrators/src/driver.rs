@@ -49,7 +49,7 @@
 //!             bounces.push(e.t);
 //!             (t, y) = (e.t, vec![0.0, -0.5 * e.y[1]]); // the reset: y' -> -e y'
 //!         }
-//!         Advance::StopTime => break,
+//!         Advance::StopTime | Advance::Interrupted => break,
 //!     }
 //! }
 //! // Free fall from 1 m lands at sqrt(2/g); each flight after a bounce lasts half the one before.
@@ -59,6 +59,8 @@
 //! assert!((bounces[2] - 2.5 * t1).abs() < 1e-10);
 //! # Ok::<(), integrators::Error>(())
 //! ```
+
+use std::ops::ControlFlow;
 
 use crate::state::{self, Core, Scheme};
 use crate::{
@@ -153,6 +155,9 @@ pub enum Advance {
     Event(Event),
     /// The solver reached `t_end` with no terminal crossing.
     StopTime,
+    /// The observer asked to stop ([`Observer::on_step`] returned `Break`): the solver is at
+    /// the end of the step the observer was shown.
+    Interrupted,
 }
 
 /// What a caller of [`Solver::advance`] is told on the way to the next terminal event. Both
@@ -161,8 +166,11 @@ pub trait Observer<S: ?Sized> {
     /// After each accepted step that ends neither at a terminal event nor at `t_end` (those
     /// are the caller's, once `advance` returns). The solver is at the step's end; its dense
     /// output covers `[t_prev(), t()]` (call [`crate::Stepper::prepare_dense`] before
-    /// [`crate::Stepper::dense`] for a lazy [`Dop853`]).
-    fn on_step(&mut self, _sys: &mut S, _solver: &mut Solver) {}
+    /// [`crate::Stepper::dense`] for a lazy [`Dop853`]). Return `Break` to stop there
+    /// ([`Advance::Interrupted`]), e.g. at a work bound of the caller's.
+    fn on_step(&mut self, _sys: &mut S, _solver: &mut Solver) -> ControlFlow<()> {
+        ControlFlow::Continue(())
+    }
     /// At each non-terminal guard crossing, in time order.
     fn on_event(&mut self, _sys: &mut S, _solver: &mut Solver, _event: &Event) {}
 }
@@ -226,7 +234,11 @@ impl Solver {
         let max = self.max_steps();
         loop {
             match state::step_impl(self, sys, t_end, &mut used, max)? {
-                StopReason::InternalStep => obs.on_step(sys, self),
+                StopReason::InternalStep => {
+                    if obs.on_step(sys, self).is_break() {
+                        return Ok(Advance::Interrupted);
+                    }
+                }
                 StopReason::Event(e) if e.terminal => return Ok(Advance::Event(e)),
                 StopReason::Event(e) => {
                     obs.on_event(sys, self, &e);
@@ -235,7 +247,9 @@ impl Solver {
                         if self.core().t == t_end {
                             return Ok(Advance::StopTime);
                         }
-                        obs.on_step(sys, self);
+                        if obs.on_step(sys, self).is_break() {
+                            return Ok(Advance::Interrupted);
+                        }
                     }
                 }
                 StopReason::StopTime => return Ok(Advance::StopTime),

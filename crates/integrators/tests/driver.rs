@@ -4,6 +4,8 @@
 // not the caller's (the last one, to the terminal event or t_end) and every non-terminal
 // crossing, in time order; and a method's missing required option is a typed error.
 
+use std::ops::ControlFlow;
+
 use integrators::problems::{simulate_bounces, BouncingBall, HarmonicOscillator};
 use integrators::{
     Advance, Direction, Dop853, Dop853Options, Dopri5, Dopri5Options, Error, Event, Guard, Method,
@@ -36,7 +38,7 @@ fn bounces_through_the_driver(method: Method, count: usize) -> Vec<f64> {
                 times.push(t);
                 solver.reset(&mut ball, t, &y).unwrap();
             }
-            Advance::StopTime => break,
+            Advance::StopTime | Advance::Interrupted => break,
         }
     }
     times
@@ -124,13 +126,14 @@ struct Log {
 }
 
 impl<S: System + ?Sized> Observer<S> for Log {
-    fn on_step(&mut self, sys: &mut S, solver: &mut Solver) {
+    fn on_step(&mut self, sys: &mut S, solver: &mut Solver) -> ControlFlow<()> {
         self.steps += 1;
         self.step_ends.push(solver.t());
         // The step's dense output is there for the observer.
         let mut y = [0.0; 2];
         let t = 0.5 * (solver.t_prev() + solver.t());
         self.dense_ok &= solver.prepare_dense(sys).is_ok() && solver.dense(t, &mut y).is_ok();
+        ControlFlow::Continue(())
     }
     fn on_event(&mut self, _sys: &mut S, _solver: &mut Solver, event: &Event) {
         self.events.push(event.clone());
@@ -210,4 +213,34 @@ fn rk4_without_a_step_and_bad_event_options_are_typed_errors() {
             ..
         })
     ));
+}
+
+/// Stops after `n` observed steps.
+struct StopAfter(usize);
+
+impl<S: System + ?Sized> Observer<S> for StopAfter {
+    fn on_step(&mut self, _sys: &mut S, _solver: &mut Solver) -> ControlFlow<()> {
+        self.0 -= 1;
+        if self.0 == 0 {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    }
+}
+
+#[test]
+fn the_observer_can_interrupt() {
+    let mut sys = HarmonicOscillator::new(1.0);
+    let mut solver = Solver::new(&options(Method::Dopri5)).unwrap();
+    solver.init(&mut sys, 0.0, &[1.0, 0.0]).unwrap();
+    let out = solver.advance(&mut sys, 100.0, &mut StopAfter(5)).unwrap();
+    assert_eq!(out, Advance::Interrupted);
+    assert_eq!(solver.stats().accepted, 5);
+    assert!(solver.t() > 0.0 && solver.t() < 100.0);
+    // It goes on from there.
+    assert_eq!(
+        solver.advance(&mut sys, 100.0, &mut ()).unwrap(),
+        Advance::StopTime
+    );
 }

@@ -122,10 +122,11 @@ fn the_driver_allocates_only_events() {
     use integrators::{Advance, Method, Observer, Solver, SolverOptions};
     struct Dense(Vec<f64>);
     impl<S: System + ?Sized> Observer<S> for Dense {
-        fn on_step(&mut self, sys: &mut S, solver: &mut Solver) {
+        fn on_step(&mut self, sys: &mut S, solver: &mut Solver) -> std::ops::ControlFlow<()> {
             let t = 0.5 * (solver.t_prev() + solver.t());
             solver.prepare_dense(sys).unwrap();
             solver.dense(t, &mut self.0).unwrap();
+            std::ops::ControlFlow::Continue(())
         }
     }
     for method in [Method::Rk4, Method::Dopri5, Method::Dop853] {
