@@ -8,6 +8,7 @@ use std::time::Instant;
 
 use biped_model::{Leg, Point, Walker};
 use clap::Args;
+use contact_phases::PaperLabel;
 use contact_phases::{Sample, Simulator, WalkerConfig};
 use gait_search::atlas::{compute_atlas, Atlas, AtlasSpec, Axis};
 use gait_search::basin::{compute_basin, Basin, BasinSpec};
@@ -552,7 +553,7 @@ fn foot_figures(runs: &[GaitRun], branches: &[Branch], out: &Path) -> Result<(),
         };
         let Some(t_hs) = samples
             .iter()
-            .find(|s| s.label.starts_with('H') || s.label.starts_with('I'))
+            .find(|s| matches!(s.label.paper(), Some(PaperLabel::H | PaperLabel::I)))
             .map(|s| s.t)
         else {
             continue;

@@ -321,7 +321,7 @@ impl Outputs {
                     s.index.to_string(),
                     format!("{}", s.t_start + e.t),
                     e.kind.clone(),
-                    e.label.clone().unwrap_or_default(),
+                    e.label.map(|l| l.to_string()).unwrap_or_default(),
                     e.released.join(";"),
                     format!("{:e}", e.energy_change),
                     imp,
@@ -355,7 +355,7 @@ impl Outputs {
 }
 
 fn sample_row(s: &Sample) -> Vec<String> {
-    let mut row = vec![format!("{}", s.t), s.step.to_string(), s.label.clone()];
+    let mut row = vec![format!("{}", s.t), s.step.to_string(), s.label.to_string()];
     row.extend(s.q.iter().map(|v| format!("{v}")));
     row.extend(s.qd.iter().map(|v| format!("{v}")));
     for name in FORCE_ROWS {

@@ -6,6 +6,8 @@
 use biped_model::{Constraint, ConstraintSet, FeetKind, Leg, ModelError, Point, Walker};
 use serde::{Deserialize, Serialize};
 
+use crate::label::{PaperLabel, PhaseLabel};
+
 /// Ground contact of one foot (MODEL.md 6). Anchors are the ground points, m.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "kebab-case")]
@@ -203,19 +205,20 @@ impl HybridState {
     /// The phase label of this configuration (MODEL.md 6 table), or a descriptive label for
     /// configurations the paper does not name, e.g. `E*[Toe,Air,free]` (the paper label with the
     /// same feet, if any, starred) or `*[Heel,Air,stop]`.
-    pub fn label(&self, walker: &Walker) -> String {
+    pub fn label(&self, walker: &Walker) -> PhaseLabel {
         let k1 = self.contact[0].kind();
         let k2 = self.contact[1].kind();
         let knees = walker.coords().theta2s.is_some();
         let latched = !knees || self.knee == KneeState::Latched;
-        if let Some(l) = paper_label(k1, k2, latched) {
-            return l.to_string();
+        let paper = |latched| paper_label(k1, k2, latched).and_then(PaperLabel::from_letter);
+        match paper(latched) {
+            Some(l) => PhaseLabel::Paper(l),
+            None => PhaseLabel::Unlabelled {
+                near: paper(!latched),
+                contacts: [k1, k2],
+                knee: knees.then_some(self.knee),
+            },
         }
-        let knee = if knees { self.knee.name() } else { "none" };
-        let near = paper_label(k1, k2, !latched)
-            .map(|c| c.to_string())
-            .unwrap_or_default();
-        format!("{near}*[{},{},{knee}]", k1.name(), k2.name())
     }
 }
 

@@ -33,6 +33,7 @@ pub mod config;
 pub mod error;
 pub mod gsection;
 pub mod hybrid;
+pub mod label;
 pub mod record;
 pub mod section;
 pub mod sim;
@@ -45,6 +46,7 @@ pub use config::{
 pub use error::PhaseError;
 pub use gsection::{general_section, general_state, GeneralSection};
 pub use hybrid::{AnkleMode, ContactKind, FootContact, FootPoint, HybridState, KneeState};
+pub use label::{LabelError, PaperLabel, PhaseLabel};
 pub use record::{
     classify, Chatter, EventRecord, Failure, FailureKind, GaitClass, Ledger, PhaseEntry, Sample,
     StepRecord, GAITS,

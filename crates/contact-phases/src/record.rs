@@ -3,12 +3,14 @@
 
 use serde::Serialize;
 
+use crate::label::PhaseLabel;
+
 /// One entry of a step's label sequence: a continuous phase (with a duration) or an impact
 /// (duration 0).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PhaseEntry {
     /// Paper label (`A`..`M`) or a descriptive one (`*[Heel,Air,stop]`, `*touchdown(heel1)`).
-    pub label: String,
+    pub label: PhaseLabel,
     /// Entry time since the start of the step, s.
     pub t: f64,
     /// Duration, s (0 for impacts).
@@ -20,11 +22,7 @@ pub struct PhaseEntry {
 impl PhaseEntry {
     /// The paper label, if this entry has one.
     pub fn paper(&self) -> Option<char> {
-        let mut it = self.label.chars();
-        match (it.next(), it.next()) {
-            (Some(c), None) if c.is_ascii_uppercase() => Some(c),
-            _ => None,
-        }
+        self.label.paper().map(|p| p.letter())
     }
 }
 
@@ -37,7 +35,7 @@ pub struct EventRecord {
     /// `ankle-mode2 foot1`, `arm`, ...
     pub kind: String,
     /// The impact label (`C`, `F`, `G`, `K`, `L`, `M` or descriptive) for impacts.
-    pub label: Option<String>,
+    pub label: Option<PhaseLabel>,
     /// Impulses of the impact, N s (N m s for joint rows), by row name.
     pub impulses: Vec<(String, f64)>,
     /// Points released by the impulse rule or the force check right after this event.
@@ -156,6 +154,13 @@ pub const GAITS: [&str; 5] = [
     "B C D E G I J M",
 ];
 
+/// The raw sequence of phase entries: every label, space separated (as `biped simulate` prints
+/// it, and [`PhaseLabel`]'s `FromStr` reads each back).
+pub fn sequence_text(phases: &[PhaseEntry]) -> String {
+    let labels: Vec<String> = phases.iter().map(|p| p.label.to_string()).collect();
+    labels.join(" ")
+}
+
 /// Classify a step from its phase entries (MODEL.md 7). Only paper labels count; unlabelled
 /// configurations are left out (and make the match inexact when one lasts `threshold` seconds
 /// or more); a labelled continuous phase shorter than `threshold` between two equal labels is
@@ -217,7 +222,7 @@ mod tests {
             .iter()
             .map(|&(label, d)| {
                 let e = PhaseEntry {
-                    label: label.into(),
+                    label: label.parse().unwrap(),
                     t,
                     duration: d.max(0.0),
                     impact: d < 0.0,
@@ -339,7 +344,7 @@ pub struct StepRecord {
     pub section: Option<Vec<f64>>,
     /// For [`crate::Simulator::step_to`]: the impact label (`C`, `F`, `G`) of the section
     /// event the step stopped at, before its foot-strike.
-    pub stopped_at: Option<String>,
+    pub stopped_at: Option<PhaseLabel>,
     /// Right-hand-side evaluations spent on the step.
     pub rhs_evals: usize,
 }
@@ -356,7 +361,7 @@ pub struct Sample {
     /// Generalized velocities.
     pub qd: Vec<f64>,
     /// Phase label.
-    pub label: String,
+    pub label: PhaseLabel,
     /// Contact forces by row name, N.
     pub forces: Vec<(String, f64)>,
 }

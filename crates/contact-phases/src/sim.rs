@@ -39,8 +39,10 @@ use crate::hybrid::{
     contact_points, normal_row, release, touch, AnkleMode, ContactKind, FootContact, FootPoint,
     HybridState, KneeState,
 };
+use crate::label::{PaperLabel, PhaseLabel};
 use crate::record::{
-    classify, Chatter, EventRecord, Failure, FailureKind, Ledger, PhaseEntry, Sample, StepRecord,
+    classify, sequence_text, Chatter, EventRecord, Failure, FailureKind, Ledger, PhaseEntry,
+    Sample, StepRecord,
 };
 use crate::section::{section_from_state, state_from_section, FullState, MAX_STATE_VALUE};
 
@@ -743,7 +745,7 @@ struct StepRun<'a> {
     e0: (f64, f64, f64),
     x0: f64,
     phases: Vec<PhaseEntry>,
-    open: Option<(String, f64)>,
+    open: Option<(PhaseLabel, f64)>,
     events: Vec<EventRecord>,
     impacts: f64,
     resets: f64,
@@ -757,7 +759,7 @@ struct StepRun<'a> {
     step_length: f64,
     section: Option<Vec<f64>>,
     stop_at: SectionEvent,
-    stopped: Option<String>,
+    stopped: Option<PhaseLabel>,
     end_energy: Option<(f64, f64, f64)>,
 }
 
@@ -839,10 +841,10 @@ impl<'a> StepRun<'a> {
         }
     }
 
-    fn push_impact(&mut self, label: &str) {
+    fn push_impact(&mut self, label: PhaseLabel) {
         self.close_phase();
         self.phases.push(PhaseEntry {
-            label: label.to_string(),
+            label,
             t: self.rel_t(),
             duration: 0.0,
             impact: true,
@@ -1162,7 +1164,7 @@ impl<'a> StepRun<'a> {
             }
         }
         self.record_violation(out.violation);
-        self.push_impact(&label);
+        self.push_impact(label);
         if foot_strike {
             self.events.push(EventRecord {
                 t: self.rel_t(),
@@ -1180,7 +1182,7 @@ impl<'a> StepRun<'a> {
             && from_air
             && pt == FootPoint::Heel
         {
-            self.stopped = Some(label.clone());
+            self.stopped = Some(label);
         }
         self.events.push(EventRecord {
             t: self.rel_t(),
@@ -1222,7 +1224,7 @@ impl<'a> StepRun<'a> {
             }
         }
         self.record_violation(out.violation);
-        self.push_impact("C");
+        self.push_impact(PaperLabel::C.into());
         if self.sim.config.sim.arming == Arming::KneeLatched && !self.st.hybrid.armed {
             // Under this rule arming waits for the latch; if the ankle is already ahead, the
             // swing foot is armed now.
@@ -1237,14 +1239,14 @@ impl<'a> StepRun<'a> {
         self.events.push(EventRecord {
             t: self.rel_t(),
             kind: "knee-lock".into(),
-            label: Some("C".into()),
+            label: Some(PaperLabel::C.into()),
             impulses: out.impulses,
             released,
             energy_change: ke_after - ke_before,
         });
         self.relabel();
         if self.stop_at == SectionEvent::KneeLock {
-            self.stopped = Some("C".into());
+            self.stopped = Some(PaperLabel::C.into());
         }
         Ok(())
     }
@@ -1675,12 +1677,7 @@ impl<'a> StepRun<'a> {
         let threshold = sim.config.sim.chatter_fraction * step_time;
         let chatter = chatter(&self.contact_log, threshold);
         let gait = classify(&self.phases, threshold);
-        let sequence = self
-            .phases
-            .iter()
-            .map(|p| p.label.clone())
-            .collect::<Vec<_>>()
-            .join(" ");
+        let sequence = sequence_text(&self.phases);
         StepRecord {
             index: self.index,
             t_start: self.t0,
@@ -1761,23 +1758,23 @@ fn worst_unilateral(
 }
 
 /// The label of an impact (MODEL.md 6): C, F, G, K, L, M, or a descriptive one.
-fn impact_label(pre: &HybridState, leg: Leg, pt: FootPoint, foot_strike: bool) -> String {
+fn impact_label(pre: &HybridState, leg: Leg, pt: FootPoint, foot_strike: bool) -> PhaseLabel {
     let trailing = pre.contact[0].kind();
     let old = pre.contact[leg.index()].kind();
     if leg == Leg::Two && foot_strike && old != ContactKind::Air {
         match trailing {
-            ContactKind::Flat => return "K".into(),
-            ContactKind::Toe => return "L".into(),
-            ContactKind::Air => return "M".into(),
+            ContactKind::Flat => return PaperLabel::K.into(),
+            ContactKind::Toe => return PaperLabel::L.into(),
+            ContactKind::Air => return PaperLabel::M.into(),
             _ => {}
         }
     }
     if leg == Leg::Two && old == ContactKind::Air && pt == FootPoint::Heel {
         match trailing {
-            ContactKind::Flat => return "F".into(),
-            ContactKind::Toe => return "G".into(),
+            ContactKind::Flat => return PaperLabel::F.into(),
+            ContactKind::Toe => return PaperLabel::G.into(),
             _ => {}
         }
     }
-    format!("*touchdown({})", point_name(leg, pt))
+    PhaseLabel::Touchdown(pt.point(leg))
 }

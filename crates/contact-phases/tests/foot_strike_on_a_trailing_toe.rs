@@ -23,6 +23,7 @@
 //! arrives with the foot at 0.66 rad and releases the toe: `I L` followed by B, not A.
 
 use biped_model::{ConstraintSet, Leg, Point, Walker, Workspace};
+use contact_phases::PaperLabel;
 use contact_phases::{
     AnkleMode, FootContact, HybridState, KneeState, SectionEvent, Simulator, WalkerConfig,
 };
@@ -219,7 +220,7 @@ fn a_late_toe_off_is_released_by_the_foot_strike() {
     println!("K_a 20: {}", rec.sequence);
     assert_eq!(rec.sequence, "I L");
     let l = rec.events.last().unwrap();
-    assert_eq!(l.label.as_deref(), Some("L"));
+    assert_eq!(l.label, Some(PaperLabel::L.into()));
     assert_eq!(l.released, vec!["toe1".to_string()], "{l:?}");
     let next = next.unwrap();
     // after the swap the released foot is leg 2, in the air

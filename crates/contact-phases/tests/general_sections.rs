@@ -17,7 +17,7 @@ fn rebuilt_states_equal_the_originals() {
     ] {
         let (records, state) = sim.step_to(&start, event).unwrap();
         let state = state.expect("the section is reached");
-        let stopped = records.last().unwrap().stopped_at.clone().unwrap();
+        let stopped = records.last().unwrap().stopped_at.unwrap().to_string();
         assert!(
             labels.contains(&stopped.as_str()),
             "{event:?} stopped at {stopped}"

@@ -12,6 +12,7 @@
 //! occur. The case: the `gait3` preset with the swing leg braked in D (d = -2 N m), which
 //! makes the swing heel strike before the stance heel lifts.
 
+use contact_phases::PaperLabel;
 use contact_phases::{ArrivalAnkle, Simulator, WalkerConfig};
 
 fn first_step(arrival: ArrivalAnkle) -> contact_phases::StepRecord {
@@ -32,7 +33,7 @@ fn a_rigid_arriving_ankle_releases_the_flat_trailing_heel() {
     let f = rec
         .events
         .iter()
-        .find(|e| e.label.as_deref() == Some("F"))
+        .find(|e| e.label == Some(PaperLabel::F.into()))
         .expect("a heel-strike F");
     println!("F: {:?} released {:?}", f.impulses, f.released);
     assert!(f.released.iter().any(|r| r.contains("heel1")), "{f:?}");

@@ -7,6 +7,7 @@
 
 use biped_model::{Constraint, ConstraintSet, Leg, Point};
 use contact_phases::section::solve_velocities;
+use contact_phases::PaperLabel;
 use contact_phases::{
     AnkleMode, FootContact, FullState, HybridState, KneeState, Simulator, WalkerConfig,
 };
@@ -106,7 +107,7 @@ fn tensile_trailing_heel_impulse_releases_the_heel() {
         .iter()
         .find(|e| e.kind == "touchdown heel2")
         .expect("the leading heel strikes");
-    assert_eq!(strike.label.as_deref(), Some("F"));
+    assert_eq!(strike.label, Some(PaperLabel::F.into()));
     assert!(strike.released.contains(&"heel1".to_string()), "{strike:?}");
     assert!(strike
         .impulses

@@ -33,7 +33,7 @@ fn reproduces_the_prototype_gait_of_model_md_8b() {
     let on_heel: f64 = s
         .phases
         .iter()
-        .filter(|p| p.label.starts_with("*[Heel"))
+        .filter(|p| p.label.to_string().starts_with("*[Heel"))
         .map(|p| p.duration)
         .sum();
     let frac = on_heel / s.step_time;

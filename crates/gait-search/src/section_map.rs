@@ -131,11 +131,7 @@ impl StepMap for SectionMap {
             }
             let threshold = self.sim.config().sim.chatter_fraction * step_time;
             rec.gait = classify(&phases, threshold);
-            rec.sequence = phases
-                .iter()
-                .map(|p| p.label.clone())
-                .collect::<Vec<_>>()
-                .join(" ");
+            rec.sequence = contact_phases::record::sequence_text(&phases);
             rec.phases = phases;
         }
         Ok(MapStep {
