@@ -371,6 +371,22 @@ impl WalkerParams {
                 return Err(invalid(name, v, "must not be negative"));
             }
         }
+        // Far beyond any walker's springs, and a bound on how stiff the equations can get.
+        for (name, v) in [
+            ("knee.stiffness", self.knee.stiffness),
+            ("knee.damping", self.knee.damping),
+            ("ankle.k_a", self.ankle.k_a),
+            ("ankle.k_b", self.ankle.k_b),
+            ("ankle.damping", self.ankle.damping),
+        ] {
+            if v.abs() > MAX_SPRING {
+                return Err(invalid(
+                    name,
+                    v,
+                    &format!("must be at most {MAX_SPRING:e} (N m/rad, or N m s/rad)"),
+                ));
+            }
+        }
         if self.knee.stiffness < 0.0 {
             return Err(invalid(
                 "knee.stiffness",
@@ -480,6 +496,9 @@ impl WalkerParams {
         Ok(())
     }
 }
+
+/// The largest spring stiffness (N m/rad) or damping (N m s/rad) of knees and ankles.
+pub const MAX_SPRING: f64 = 1e7;
 
 /// The names accepted by [`WalkerParams::preset`].
 pub const PRESETS: [&str; 2] = ["seven-link", "compass-gait"];

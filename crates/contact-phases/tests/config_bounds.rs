@@ -55,16 +55,23 @@ fn absurd_start_states_are_refused() {
 }
 
 #[test]
-fn a_stiff_walker_fails_its_step_in_bounded_work() {
-    // A knee spring of 1e308 N m/rad: the explicit integrator crawls; the step fails
-    // (numerical) after MAX_INTEGRATOR_STEPS instead of running for hours.
-    let mut c = WalkerConfig::preset("gait5").unwrap();
-    c.walker.knee.stiffness = 1e308;
-    let sim = Simulator::new(c).unwrap();
-    let run = sim.simulate(&sim.start_state().unwrap(), 1).unwrap();
-    let f = run.steps[0].failure.as_ref().expect("a failure");
-    assert_eq!(f.kind.name(), "numerical", "{f:?}");
-    assert!(f.detail.contains("integrator steps"), "{}", f.detail);
+fn springs_beyond_any_walker_are_refused() {
+    // A knee spring of 1e308 N m/rad made the explicit integrator crawl for hours.
+    for (field, edit) in [
+        (
+            "knee.stiffness",
+            (|c: &mut WalkerConfig| c.walker.knee.stiffness = 1e308) as fn(&mut WalkerConfig),
+        ),
+        ("ankle.k_a", |c: &mut WalkerConfig| c.walker.ankle.k_a = 1e8),
+        ("ankle.damping", |c: &mut WalkerConfig| {
+            c.walker.ankle.damping = 1e8
+        }),
+    ] {
+        let mut c = WalkerConfig::preset("gait5").unwrap();
+        edit(&mut c);
+        let e = c.validate().unwrap_err();
+        assert!(e.to_string().contains(field), "{e}");
+    }
 }
 
 #[test]
