@@ -173,7 +173,7 @@ impl WalkerArgs {
                 if let Some(v) = self.slope {
                     return refuse(
                         "--slope",
-                        v.to_string(),
+                        format!("{v:?}"),
                         "only for --model simplest-walker (the compass gait's slope is its configuration's walker.slope)",
                     );
                 }
@@ -182,7 +182,7 @@ impl WalkerArgs {
                 if let Some(v) = self.slope {
                     return refuse(
                         "--slope",
-                        v.to_string(),
+                        format!("{v:?}"),
                         "only for --model simplest-walker (a configuration's slope is walker.slope)",
                     );
                 }
@@ -307,7 +307,7 @@ fn field_config(args: &WalkerArgs) -> Result<(WalkerConfig, String), UserError> 
     }
     if let Some(v) = args.slope {
         return Err(UserError(format!(
-            "--slope {v}: only for --model simplest-walker (a configuration's slope is walker.slope)"
+            "--slope {v:?}: only for --model simplest-walker (a configuration's slope is walker.slope)"
         )));
     }
     if let Some(sec) = args.section {
@@ -1057,7 +1057,7 @@ fn check_axes(cfg: &WalkerConfig, axes: &[(&str, &Axis)], ties: &[Tie]) -> Resul
             let mut c = cfg.clone();
             gait_search::params::set_with_ties(&mut c, &values, ties).map_err(|e| {
                 UserError(format!(
-                    "{flag} {}={v}: not a valid configuration{}: {e}",
+                    "{flag} {}={v:?}: not a valid configuration{}: {e}",
                     a.path,
                     if ties.is_empty() {
                         ""
@@ -1329,26 +1329,26 @@ pub fn continuation(args: &ContinueArgs) -> Result<String, UserError> {
     gait_search::params::set_with_ties(&mut end, &[(args.param.clone(), args.to)], &ties).map_err(
         |e| {
             UserError(format!(
-                "--to {}: {} = {} is not a valid configuration: {e}",
+                "--to {:?}: {} = {:?} is not a valid configuration: {e}",
                 args.to, args.param, args.to
             ))
         },
     )?;
     if args.to == p0 {
         return Err(UserError(format!(
-            "--to {}: {} is already {p0}: nothing to continue",
+            "--to {:?}: {} is already {p0:?}: nothing to continue",
             args.to, args.param
         )));
     }
     if args.min_step > args.max_step {
         return Err(UserError(format!(
-            "--min-step {} is over --max-step {}",
+            "--min-step {:?} is over --max-step {:?}",
             args.min_step, args.max_step
         )));
     }
     if args.step < args.min_step || args.step > args.max_step {
         return Err(UserError(format!(
-            "--step {}: must lie between --min-step {} and --max-step {}",
+            "--step {:?}: must lie between --min-step {:?} and --max-step {:?}",
             args.step, args.min_step, args.max_step
         )));
     }
@@ -1580,10 +1580,13 @@ pub fn search_actuation(args: &ActuationArgs) -> Result<String, UserError> {
     }
     let paper = contact_phases::PAPER_STIFFNESS[args.gait as usize - 1];
     let (k_a, k_b) = (args.ka.unwrap_or(paper.0), args.kb.unwrap_or(paper.1));
-    if !(k_a.is_finite() && k_a >= 0.0 && k_b.is_finite() && k_b >= 0.0) {
-        return Err(UserError(format!(
-            "--ka {k_a} --kb {k_b}: must be non-negative"
-        )));
+    for (flag, k) in [("--ka", k_a), ("--kb", k_b)] {
+        if !(k.is_finite() && (0.0..=biped_model::MAX_SPRING).contains(&k)) {
+            return Err(UserError(format!(
+                "{flag} {k:?}: must lie in 0 ..= {:e} N m/rad",
+                biped_model::MAX_SPRING
+            )));
+        }
     }
     let from = match &args.from_config {
         Some(p) => Source::Config(p.clone()),
@@ -1605,6 +1608,8 @@ pub fn search_actuation(args: &ActuationArgs) -> Result<String, UserError> {
             *v *= k;
         }
         h.other = h.other.map(|v| v * k);
+        base.validate()
+            .map_err(|e| UserError(format!("--mass {m:?}: the scaled configuration: {e}")))?;
     }
     let spec = gait_search::actuation::ActuationSpec {
         gait: args.gait,

@@ -96,7 +96,7 @@ pub fn simulate(args: &SimulateArgs) -> Result<String, UserError> {
         let rows = args.steps as f64 * cfg.sim.max_step_time / dt;
         if rows > MAX_ROWS {
             return Err(UserError(format!(
-                "--dt {dt} with --steps {}: up to {rows:.3e} rows of trajectory.csv (each step \
+                "--dt {dt:?} with --steps {}: up to {rows:.3e} rows of trajectory.csv (each step \
                  may last sim.max_step_time = {} s), over the limit of {MAX_ROWS:e}; take a \
                  larger --dt or fewer --steps",
                 args.steps, cfg.sim.max_step_time
