@@ -92,8 +92,6 @@ pub enum SectionArg {
     HeelStrike,
 }
 
-/// The default Newton tolerance.
-const DEFAULT_TOL: f64 = 1e-11;
 /// The default integrator tolerance of the step map.
 const DEFAULT_RTOL: f64 = 1e-12;
 /// The default slope of the simplest walker.
@@ -124,7 +122,7 @@ pub struct WalkerArgs {
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true, value_parser = check::state_value)]
     guess: Option<Vec<f64>>,
     /// Newton tolerance on |P(z) - z|, 1e-15 ..= 1e-3.
-    #[arg(long, default_value_t = DEFAULT_TOL, value_parser = check::newton_tol)]
+    #[arg(long, default_value = "1e-11", value_parser = check::newton_tol)]
     tol: f64,
     /// Integrator tolerance (rtol = atol) of the step map, 1e-14 ..= 1e-2 [default: 1e-12;
     /// the simplest walker's own defaults with `--model simplest-walker`].
@@ -561,6 +559,14 @@ impl Progress {
             }
         }
     }
+    /// Print `msg` as a line of its own (above the spinner on a terminal): for the steps of a
+    /// computation worth keeping on screen.
+    pub fn line(&self, msg: &str) {
+        match &self.bar {
+            Some(pb) => pb.println(msg),
+            None => eprintln!("{}: {msg}", self.what),
+        }
+    }
     /// Clear the bar.
     pub fn finish(&self) {
         if let Some(pb) = &self.bar {
@@ -683,7 +689,7 @@ pub struct BasinArgs {
     #[arg(long, default_value_t = 1e-4, value_parser = check::conv_tol)]
     conv_tol: f64,
     /// Integrator tolerance of the basin's iterations (coarser than Newton's), 1e-14 ..= 1e-2.
-    #[arg(long, default_value_t = 1e-9, value_parser = check::integrator_tol)]
+    #[arg(long, default_value = "1e-9", value_parser = check::integrator_tol)]
     basin_rtol: f64,
     /// Only this slice of the grid: K/N.
     #[arg(long)]
@@ -1368,17 +1374,14 @@ pub fn continuation(args: &ContinueArgs) -> Result<String, UserError> {
     let count = std::cell::Cell::new(0usize);
     let show = |p: &gait_search::continuation::BranchPoint| {
         count.set(count.get() + 1);
-        progress.report(
-            &format!(
-                "point {}: {} = {:.4}, gait {}, |lambda| {:.3}",
-                count.get(),
-                args.param,
-                p.p,
-                p.gait,
-                p.max_multiplier
-            ),
-            true,
-        );
+        progress.line(&format!(
+            "point {}: {} = {:.4}, gait {}, |lambda| {:.3}",
+            count.get(),
+            args.param,
+            p.p,
+            p.gait,
+            p.max_multiplier
+        ));
     };
     let branch = continue_branch(&cfg, &z0, &spec, &show);
     progress.finish();
@@ -1624,7 +1627,7 @@ pub fn search_actuation(args: &ActuationArgs) -> Result<String, UserError> {
         ..Default::default()
     };
     let progress = Progress::new("search-actuation");
-    let log = |s: &str| progress.report(s, true);
+    let log = |s: &str| progress.line(s);
     let res = gait_search::actuation::search_actuation(&base, &spec, &log);
     progress.finish();
     let mut cfg = res.config.clone();
