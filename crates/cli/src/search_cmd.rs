@@ -1053,25 +1053,50 @@ fn check_axes(cfg: &WalkerConfig, axes: &[(&str, &Axis)], ties: &[Tie]) -> Resul
             axes[0].1.path, axes[1].1.path
         )));
     }
-    for (k, (flag, a)) in axes.iter().enumerate() {
-        for &v in &a.values {
-            let mut values = vec![(a.path.clone(), v)];
-            if axes.len() == 2 {
-                let b = axes[1 - k].1;
-                values.push((b.path.clone(), b.values.first().copied().unwrap_or(0.0)));
+    let with_ties = if ties.is_empty() {
+        ""
+    } else {
+        " (with the ties)"
+    };
+    let try_point = |values: &[(usize, f64)]| -> Result<(), UserError> {
+        let set: Vec<(String, f64)> = values
+            .iter()
+            .map(|&(k, v)| (axes[k].1.path.clone(), v))
+            .collect();
+        let mut c = cfg.clone();
+        gait_search::params::set_with_ties(&mut c, &set, ties).map_err(|e| {
+            let (k, v) = values[0];
+            let at = values
+                .get(1)
+                .map(|&(j, o)| format!(" at {}={o:?}", axes[j].1.path))
+                .unwrap_or_default();
+            UserError(format!(
+                "{} {}={v:?}{at}: not a valid configuration{with_ties}: {e}",
+                axes[k].0, axes[k].1.path
+            ))
+        })
+    };
+    if axes.len() == 2 {
+        let (a, b) = (&axes[0].1.values, &axes[1].1.values);
+        if a.len() * b.len() <= 100_000 {
+            // Every grid point (a few seconds at most).
+            for &va in a {
+                for &vb in b {
+                    try_point(&[(0, va), (1, vb)])?;
+                }
             }
-            let mut c = cfg.clone();
-            gait_search::params::set_with_ties(&mut c, &values, ties).map_err(|e| {
-                UserError(format!(
-                    "{flag} {}={v:?}: not a valid configuration{}: {e}",
-                    a.path,
-                    if ties.is_empty() {
-                        ""
-                    } else {
-                        " (with the ties)"
-                    }
-                ))
-            })?;
+        } else {
+            // Every value of each axis, with the other at its first value.
+            for &va in a {
+                try_point(&[(0, va), (1, b[0])])?;
+            }
+            for &vb in b {
+                try_point(&[(1, vb), (0, a[0])])?;
+            }
+        }
+    } else {
+        for &v in &axes[0].1.values {
+            try_point(&[(0, v)])?;
         }
     }
     Ok(())
@@ -1080,6 +1105,8 @@ fn check_axes(cfg: &WalkerConfig, axes: &[(&str, &Axis)], ties: &[Tie]) -> Resul
 fn run_atlas(args: &AtlasArgs, axes: Vec<Axis>, name: &str) -> Result<String, UserError> {
     set_threads(args.walker.threads)?;
     let (cfg, label) = field_config(&args.walker)?;
+    let sh = shard(&args.shard)?;
+    check::out_dir("--out", &args.out)?;
     let mut base = cfg;
     if let Some(g) = &args.walker.guess {
         base.start.z = g.clone();
@@ -1100,8 +1127,6 @@ fn run_atlas(args: &AtlasArgs, axes: Vec<Axis>, name: &str) -> Result<String, Us
         map: map_options(&args.walker)?,
         settle_steps: args.settle,
     };
-    let sh = shard(&args.shard)?;
-    check::out_dir("--out", &args.out)?;
     let rows = spec.axes[0].values.len();
     let cols = spec.axes.get(1).map_or(1, |a| a.values.len());
     let total = (0..rows).filter(|&i| sh.is_none_or(|s| s.owns(i))).count() * cols;
