@@ -102,11 +102,16 @@ pub fn simulate(args: &SimulateArgs) -> Result<String, UserError> {
                 args.steps, cfg.sim.max_step_time
             )));
         }
+        if dt < 1e-6 {
+            return Err(UserError(format!(
+                "--dt {dt:?}: must be at least 1e-6 s (sim.sample_dt)"
+            )));
+        }
         cfg.sim.sample_dt = dt;
     }
     let sim = Simulator::new(cfg.clone()).map_err(|e| match &src {
         Source::Config(p) => UserError(format!("{}: {e}", p.display())),
-        Source::Preset(_) => UserError(format!("--dt: {e}")),
+        Source::Preset(p) => UserError(format!("preset {p}: {e}")),
     })?;
     let trailing = match args.trailing {
         Some(t) => t.kind(),

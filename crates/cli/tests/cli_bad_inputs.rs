@@ -161,6 +161,7 @@ fn cases(dir: &std::path::Path) -> Vec<Case> {
         c(&["fixed-point", "--threads", "0"], 2, &["--threads", "0"]),
         c(&["simulate", "--out", &out, "--dt", "1e-9"], 2, &["--dt", "--steps", "rows"]),
         c(&["simulate", "--out", &out, "--dt", "1e-6"], 2, &["--dt", "--steps", "rows"]),
+        c(&["simulate", "--out", &out, "--dt", "5e-7", "--steps", "1", "--config", &z2], 2, &["--dt", "5e-7", "1e-6"]),
         c(&["simulate", "--json", "--steps", "1000000000"], 2, &["--steps", "--json"]),
         c(&["simulate", "--config", "/dev/zero"], 2, &["/dev/zero", "regular file"]),
         c(&["simulate", "--config", "/dev/urandom"], 2, &["/dev/urandom", "regular file"]),
