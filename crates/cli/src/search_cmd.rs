@@ -93,8 +93,6 @@ pub enum SectionArg {
     HeelStrike,
 }
 
-/// The default Newton tolerance.
-const DEFAULT_TOL: f64 = 1e-11;
 /// The default integrator tolerance of the step map.
 const DEFAULT_RTOL: f64 = 1e-12;
 /// The default slope of the simplest walker.
@@ -125,7 +123,7 @@ pub struct WalkerArgs {
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true, value_parser = check::state_value)]
     guess: Option<Vec<f64>>,
     /// Newton tolerance on |P(z) - z|, 1e-15 ..= 1e-3.
-    #[arg(long, default_value_t = DEFAULT_TOL, value_parser = check::newton_tol)]
+    #[arg(long, default_value = "1e-11", value_parser = check::newton_tol)]
     tol: f64,
     /// Integrator tolerance (rtol = atol) of the step map, 1e-14 ..= 1e-2 [default: 1e-12;
     /// the simplest walker's own defaults with `--model simplest-walker`].
@@ -174,7 +172,7 @@ impl WalkerArgs {
                 if let Some(v) = self.slope {
                     return refuse(
                         "--slope",
-                        v.to_string(),
+                        format!("{v:?}"),
                         "only for --model simplest-walker (the compass gait's slope is its configuration's walker.slope)",
                     );
                 }
@@ -183,7 +181,7 @@ impl WalkerArgs {
                 if let Some(v) = self.slope {
                     return refuse(
                         "--slope",
-                        v.to_string(),
+                        format!("{v:?}"),
                         "only for --model simplest-walker (a configuration's slope is walker.slope)",
                     );
                 }
@@ -308,7 +306,7 @@ fn field_config(args: &WalkerArgs) -> Result<(WalkerConfig, String), UserError> 
     }
     if let Some(v) = args.slope {
         return Err(UserError(format!(
-            "--slope {v}: only for --model simplest-walker (a configuration's slope is walker.slope)"
+            "--slope {v:?}: only for --model simplest-walker (a configuration's slope is walker.slope)"
         )));
     }
     if let Some(sec) = args.section {
@@ -562,6 +560,14 @@ impl Progress {
             }
         }
     }
+    /// Print `msg` as a line of its own (above the spinner on a terminal): for the steps of a
+    /// computation worth keeping on screen.
+    pub fn line(&self, msg: &str) {
+        match &self.bar {
+            Some(pb) => pb.println(msg),
+            None => eprintln!("{}: {msg}", self.what),
+        }
+    }
     /// Clear the bar.
     pub fn finish(&self) {
         if let Some(pb) = &self.bar {
@@ -684,7 +690,7 @@ pub struct BasinArgs {
     #[arg(long, default_value_t = 1e-4, value_parser = check::conv_tol)]
     conv_tol: f64,
     /// Integrator tolerance of the basin's iterations (coarser than Newton's), 1e-14 ..= 1e-2.
-    #[arg(long, default_value_t = 1e-9, value_parser = check::integrator_tol)]
+    #[arg(long, default_value = "1e-9", value_parser = check::integrator_tol)]
     basin_rtol: f64,
     /// Only this slice of the grid: K/N.
     #[arg(long)]
@@ -1083,25 +1089,50 @@ fn check_axes(cfg: &WalkerConfig, axes: &[(&str, &Axis)], ties: &[Tie]) -> Resul
             axes[0].1.path, axes[1].1.path
         )));
     }
-    for (k, (flag, a)) in axes.iter().enumerate() {
-        for &v in &a.values {
-            let mut values = vec![(a.path.clone(), v)];
-            if axes.len() == 2 {
-                let b = axes[1 - k].1;
-                values.push((b.path.clone(), b.values.first().copied().unwrap_or(0.0)));
+    let with_ties = if ties.is_empty() {
+        ""
+    } else {
+        " (with the ties)"
+    };
+    let try_point = |values: &[(usize, f64)]| -> Result<(), UserError> {
+        let set: Vec<(String, f64)> = values
+            .iter()
+            .map(|&(k, v)| (axes[k].1.path.clone(), v))
+            .collect();
+        let mut c = cfg.clone();
+        gait_search::params::set_with_ties(&mut c, &set, ties).map_err(|e| {
+            let (k, v) = values[0];
+            let at = values
+                .get(1)
+                .map(|&(j, o)| format!(" at {}={o:?}", axes[j].1.path))
+                .unwrap_or_default();
+            UserError(format!(
+                "{} {}={v:?}{at}: not a valid configuration{with_ties}: {e}",
+                axes[k].0, axes[k].1.path
+            ))
+        })
+    };
+    if axes.len() == 2 {
+        let (a, b) = (&axes[0].1.values, &axes[1].1.values);
+        if a.len() * b.len() <= 100_000 {
+            // Every grid point (a few seconds at most).
+            for &va in a {
+                for &vb in b {
+                    try_point(&[(0, va), (1, vb)])?;
+                }
             }
-            let mut c = cfg.clone();
-            gait_search::params::set_with_ties(&mut c, &values, ties).map_err(|e| {
-                UserError(format!(
-                    "{flag} {}={v}: not a valid configuration{}: {e}",
-                    a.path,
-                    if ties.is_empty() {
-                        ""
-                    } else {
-                        " (with the ties)"
-                    }
-                ))
-            })?;
+        } else {
+            // Every value of each axis, with the other at its first value.
+            for &va in a {
+                try_point(&[(0, va), (1, b[0])])?;
+            }
+            for &vb in b {
+                try_point(&[(1, vb), (0, a[0])])?;
+            }
+        }
+    } else {
+        for &v in &axes[0].1.values {
+            try_point(&[(0, v)])?;
         }
     }
     Ok(())
@@ -1110,6 +1141,8 @@ fn check_axes(cfg: &WalkerConfig, axes: &[(&str, &Axis)], ties: &[Tie]) -> Resul
 fn run_atlas(args: &AtlasArgs, axes: Vec<Axis>, name: &str) -> Result<String, UserError> {
     set_threads(args.walker.threads)?;
     let (cfg, label) = field_config(&args.walker)?;
+    let sh = shard(&args.shard)?;
+    check::out_dir("--out", &args.out)?;
     let mut base = cfg;
     if let Some(g) = &args.walker.guess {
         base.start.z = g.clone();
@@ -1130,8 +1163,6 @@ fn run_atlas(args: &AtlasArgs, axes: Vec<Axis>, name: &str) -> Result<String, Us
         map: map_options(&args.walker)?,
         settle_steps: args.settle,
     };
-    let sh = shard(&args.shard)?;
-    check::out_dir("--out", &args.out)?;
     gait_search::atlas::check_atlas(&base, &spec).map_err(user)?;
     let rows = spec.axes[0].values.len();
     let cols = spec.axes.get(1).map_or(1, |a| a.values.len());
@@ -1386,26 +1417,26 @@ pub fn continuation(args: &ContinueArgs) -> Result<String, UserError> {
     gait_search::params::set_with_ties(&mut end, &[(args.param.clone(), args.to)], &ties).map_err(
         |e| {
             UserError(format!(
-                "--to {}: {} = {} is not a valid configuration: {e}",
+                "--to {:?}: {} = {:?} is not a valid configuration: {e}",
                 args.to, args.param, args.to
             ))
         },
     )?;
     if args.to == p0 {
         return Err(UserError(format!(
-            "--to {}: {} is already {p0}: nothing to continue",
+            "--to {:?}: {} is already {p0:?}: nothing to continue",
             args.to, args.param
         )));
     }
     if args.min_step > args.max_step {
         return Err(UserError(format!(
-            "--min-step {} is over --max-step {}",
+            "--min-step {:?} is over --max-step {:?}",
             args.min_step, args.max_step
         )));
     }
     if args.step < args.min_step || args.step > args.max_step {
         return Err(UserError(format!(
-            "--step {}: must lie between --min-step {} and --max-step {}",
+            "--step {:?}: must lie between --min-step {:?} and --max-step {:?}",
             args.step, args.min_step, args.max_step
         )));
     }
@@ -1425,17 +1456,14 @@ pub fn continuation(args: &ContinueArgs) -> Result<String, UserError> {
     let count = std::cell::Cell::new(0usize);
     let show = |p: &gait_search::continuation::BranchPoint| {
         count.set(count.get() + 1);
-        progress.report(
-            &format!(
-                "point {}: {} = {:.4}, gait {}, |lambda| {:.3}",
-                count.get(),
-                args.param,
-                p.p,
-                p.gait,
-                p.max_multiplier
-            ),
-            true,
-        );
+        progress.line(&format!(
+            "point {}: {} = {:.4}, gait {}, |lambda| {:.3}",
+            count.get(),
+            args.param,
+            p.p,
+            p.gait,
+            p.max_multiplier
+        ));
     };
     let branch = continue_branch(&cfg, &z0, &spec, &show);
     progress.finish();
@@ -1885,10 +1913,13 @@ pub fn search_actuation(args: &ActuationArgs) -> Result<String, UserError> {
     }
     let paper = contact_phases::PAPER_STIFFNESS[args.gait as usize - 1];
     let (k_a, k_b) = (args.ka.unwrap_or(paper.0), args.kb.unwrap_or(paper.1));
-    if !(k_a.is_finite() && k_a >= 0.0 && k_b.is_finite() && k_b >= 0.0) {
-        return Err(UserError(format!(
-            "--ka {k_a} --kb {k_b}: must be non-negative"
-        )));
+    for (flag, k) in [("--ka", k_a), ("--kb", k_b)] {
+        if !(k.is_finite() && (0.0..=biped_model::MAX_SPRING).contains(&k)) {
+            return Err(UserError(format!(
+                "{flag} {k:?}: must lie in 0 ..= {:e} N m/rad",
+                biped_model::MAX_SPRING
+            )));
+        }
     }
     let from = match &args.from_config {
         Some(p) => Source::Config(p.clone()),
@@ -1910,6 +1941,8 @@ pub fn search_actuation(args: &ActuationArgs) -> Result<String, UserError> {
             *v *= k;
         }
         h.other = h.other.map(|v| v * k);
+        base.validate()
+            .map_err(|e| UserError(format!("--mass {m:?}: the scaled configuration: {e}")))?;
     }
     let spec = gait_search::actuation::ActuationSpec {
         gait: args.gait,
@@ -1924,7 +1957,7 @@ pub fn search_actuation(args: &ActuationArgs) -> Result<String, UserError> {
         ..Default::default()
     };
     let progress = Progress::new("search-actuation");
-    let log = |s: &str| progress.report(s, true);
+    let log = |s: &str| progress.line(s);
     let res = gait_search::actuation::search_actuation(&base, &spec, &log);
     progress.finish();
     let mut cfg = res.config.clone();

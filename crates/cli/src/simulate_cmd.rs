@@ -96,17 +96,22 @@ pub fn simulate(args: &SimulateArgs) -> Result<String, UserError> {
         let rows = args.steps as f64 * cfg.sim.max_step_time / dt;
         if rows > MAX_ROWS {
             return Err(UserError(format!(
-                "--dt {dt} with --steps {}: up to {rows:.3e} rows of trajectory.csv (each step \
+                "--dt {dt:?} with --steps {}: up to {rows:.3e} rows of trajectory.csv (each step \
                  may last sim.max_step_time = {} s), over the limit of {MAX_ROWS:e}; take a \
                  larger --dt or fewer --steps",
                 args.steps, cfg.sim.max_step_time
+            )));
+        }
+        if dt < 1e-6 {
+            return Err(UserError(format!(
+                "--dt {dt:?}: must be at least 1e-6 s (sim.sample_dt)"
             )));
         }
         cfg.sim.sample_dt = dt;
     }
     let sim = Simulator::new(cfg.clone()).map_err(|e| match &src {
         Source::Config(p) => UserError(format!("{}: {e}", p.display())),
-        Source::Preset(_) => UserError(format!("--dt: {e}")),
+        Source::Preset(p) => UserError(format!("preset {p}: {e}")),
     })?;
     let trailing = match args.trailing {
         Some(t) => t.kind(),
