@@ -189,7 +189,9 @@ fn resumed_shards_merge_to_the_unsharded_run() {
     let s1 = tmp("atlas-s1");
     let s2 = tmp("atlas-s2");
     let a1 = with(&ATLAS, &["--shard", "1/2", "--out", &s(&s1)]);
-    let (code, err) = biped_stopped(&refs(&a1), 3);
+    // One thread, so that exactly one row is written before the hook stops the run: with
+    // two, the other thread's row may land in the file before the exit.
+    let (code, err) = biped_stopped(&refs(&with(&a1, &["--threads", "1"])), 3);
     assert_eq!(code, 3, "{err}");
     assert_eq!(partial_lines(&s1.join("atlas.partial")), 4);
     run(&refs(&with(&a1, &["--resume", "--threads", "1"])));
