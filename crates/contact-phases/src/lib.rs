@@ -13,7 +13,9 @@
 //! - [`Simulator`]: [`Simulator::simulate`] and [`Simulator::step`], returning
 //!   [`StepRecord`]s with the label sequence, events and impulses, metrics, the energy
 //!   [`Ledger`], the [`GaitClass`] and the [`Failure`] if any;
-//! - [`section`]: the foot-strike Poincare section in minimal coordinates.
+//! - [`section`]: the foot-strike Poincare section in minimal coordinates;
+//! - [`sequence`]: a printed phase sequence read back as the contact sets, knee states and
+//!   events to impose (for solving gaits by their sequence).
 //!
 //! ```
 //! use contact_phases::{Simulator, WalkerConfig};
@@ -36,6 +38,7 @@ pub mod hybrid;
 pub mod label;
 pub mod record;
 pub mod section;
+pub mod sequence;
 pub mod sim;
 
 pub use config::tolerance_problem;
