@@ -59,6 +59,7 @@ pub mod map;
 pub mod newton;
 pub mod params;
 pub mod section_map;
+pub mod shooting;
 pub mod simplest;
 pub mod summary;
 pub mod walker_map;
