@@ -212,6 +212,75 @@ pub fn classify(phases: &[PhaseEntry], threshold: f64) -> GaitClass {
     }
 }
 
+/// Everything recorded about one step, from one section crossing to the next.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StepRecord {
+    /// Index of the step in the simulation (0-based).
+    pub index: usize,
+    /// Simulation time at the start of the step, s.
+    pub t_start: f64,
+    /// The label sequence with entry times and durations.
+    pub phases: Vec<PhaseEntry>,
+    /// The raw sequence: every label, space separated.
+    pub sequence: String,
+    /// Discrete events with their impulses.
+    pub events: Vec<EventRecord>,
+    /// Stance-ankle advance over the step, leg lengths (`None` if the step failed).
+    pub step_length: Option<f64>,
+    /// Duration of the step, s.
+    pub step_time: f64,
+    /// `step_length / step_time`, leg lengths per second (`None` if the step failed).
+    pub velocity: Option<f64>,
+    /// `integral |tau_h (dtheta2 - dtheta1)| dt`, J (eq. 16).
+    pub e_hip: f64,
+    /// Net work of the ankle laws, J (the hatched area of Fig. 9b).
+    pub e_ankle: f64,
+    /// `(e_hip + e_ankle) / (M g d)`, d the distance walked (paper section 4); `None` if the
+    /// step failed or went nowhere.
+    pub specific_resistance: Option<f64>,
+    /// The energy ledger.
+    pub ledger: Ledger,
+    /// Energy scale `M g l` of the walker, J (the ledger's tolerance is relative to it).
+    pub energy_scale: f64,
+    /// Largest `|F_t| / F_n` a contact needed (sampled at the integrator's steps and events).
+    pub max_friction_ratio: f64,
+    /// Deepest penetration of a swing-foot point under the ground (scuffing), m, >= 0.
+    pub max_scuff_depth: f64,
+    /// Largest complementarity violation after an impact or release (a released point's
+    /// normal velocity, m/s, or acceleration, m/s^2, into the ground), >= 0.
+    pub complementarity_violation: f64,
+    /// Contact chatter.
+    pub chatter: Chatter,
+    /// The gait classification.
+    pub gait: GaitClass,
+    /// Why the step failed, if it did.
+    pub failure: Option<Failure>,
+    /// The section state reached at the end of the step (see [`crate::section`]).
+    pub section: Option<Vec<f64>>,
+    /// For [`crate::Simulator::step_to`]: the impact label (`C`, `F`, `G`) of the section
+    /// event the step stopped at, before its foot-strike.
+    pub stopped_at: Option<PhaseLabel>,
+    /// Right-hand-side evaluations spent on the step.
+    pub rhs_evals: usize,
+}
+
+/// One dense sample of a trajectory.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Sample {
+    /// Simulation time, s.
+    pub t: f64,
+    /// Step index.
+    pub step: usize,
+    /// Generalized coordinates.
+    pub q: Vec<f64>,
+    /// Generalized velocities.
+    pub qd: Vec<f64>,
+    /// Phase label.
+    pub label: PhaseLabel,
+    /// Contact forces by row name, N.
+    pub forces: Vec<(String, f64)>,
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -295,73 +364,4 @@ mod tests {
         let o = seq(&[("B", 0.1), ("D", 0.1), ("M", -1.0)]);
         assert_eq!(classify(&o, 0.01).name, "other");
     }
-}
-
-/// Everything recorded about one step, from one section crossing to the next.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct StepRecord {
-    /// Index of the step in the simulation (0-based).
-    pub index: usize,
-    /// Simulation time at the start of the step, s.
-    pub t_start: f64,
-    /// The label sequence with entry times and durations.
-    pub phases: Vec<PhaseEntry>,
-    /// The raw sequence: every label, space separated.
-    pub sequence: String,
-    /// Discrete events with their impulses.
-    pub events: Vec<EventRecord>,
-    /// Stance-ankle advance over the step, leg lengths (`None` if the step failed).
-    pub step_length: Option<f64>,
-    /// Duration of the step, s.
-    pub step_time: f64,
-    /// `step_length / step_time`, leg lengths per second (`None` if the step failed).
-    pub velocity: Option<f64>,
-    /// `integral |tau_h (dtheta2 - dtheta1)| dt`, J (eq. 16).
-    pub e_hip: f64,
-    /// Net work of the ankle laws, J (the hatched area of Fig. 9b).
-    pub e_ankle: f64,
-    /// `(e_hip + e_ankle) / (M g d)`, d the distance walked (paper section 4); `None` if the
-    /// step failed or went nowhere.
-    pub specific_resistance: Option<f64>,
-    /// The energy ledger.
-    pub ledger: Ledger,
-    /// Energy scale `M g l` of the walker, J (the ledger's tolerance is relative to it).
-    pub energy_scale: f64,
-    /// Largest `|F_t| / F_n` a contact needed (sampled at the integrator's steps and events).
-    pub max_friction_ratio: f64,
-    /// Deepest penetration of a swing-foot point under the ground (scuffing), m, >= 0.
-    pub max_scuff_depth: f64,
-    /// Largest complementarity violation after an impact or release (a released point's
-    /// normal velocity, m/s, or acceleration, m/s^2, into the ground), >= 0.
-    pub complementarity_violation: f64,
-    /// Contact chatter.
-    pub chatter: Chatter,
-    /// The gait classification.
-    pub gait: GaitClass,
-    /// Why the step failed, if it did.
-    pub failure: Option<Failure>,
-    /// The section state reached at the end of the step (see [`crate::section`]).
-    pub section: Option<Vec<f64>>,
-    /// For [`crate::Simulator::step_to`]: the impact label (`C`, `F`, `G`) of the section
-    /// event the step stopped at, before its foot-strike.
-    pub stopped_at: Option<PhaseLabel>,
-    /// Right-hand-side evaluations spent on the step.
-    pub rhs_evals: usize,
-}
-
-/// One dense sample of a trajectory.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Sample {
-    /// Simulation time, s.
-    pub t: f64,
-    /// Step index.
-    pub step: usize,
-    /// Generalized coordinates.
-    pub q: Vec<f64>,
-    /// Generalized velocities.
-    pub qd: Vec<f64>,
-    /// Phase label.
-    pub label: PhaseLabel,
-    /// Contact forces by row name, N.
-    pub forces: Vec<(String, f64)>,
 }
