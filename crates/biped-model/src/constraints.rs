@@ -57,7 +57,58 @@ pub enum Constraint {
     FootLocked(Leg),
 }
 
+/// The identifier of one constraint row: what [`Constraint::row_names`] spells as text
+/// (`heel2.normal`, `toe1.tangential`, `body.coupling`, `knee2.lock`, `ankle1.lock`), as a
+/// value. `Display` gives exactly that text; serde writes it as that text.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum RowId {
+    /// The x row of a [`Constraint::PointFixed`]: `<point>.tangential` (a friction force, N).
+    Tangential(Point),
+    /// The y row of a [`Constraint::PointFixed`] or [`Constraint::PointHeight`]:
+    /// `<point>.normal` (a normal force, N; positive pushes the point away from the ground).
+    Normal(Point),
+    /// [`Constraint::BodyCoupling`]: `body.coupling` (a torque, N m).
+    BodyCoupling,
+    /// [`Constraint::KneeLock`]: `knee2.lock` (a torque on the shank, N m).
+    KneeLock,
+    /// [`Constraint::FootLocked`]: `ankle<leg>.lock` (a torque on the foot, N m).
+    AnkleLock(Leg),
+}
+
+impl std::fmt::Display for RowId {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let text = match self {
+            RowId::Tangential(p) => format!("{}.tangential", p.name()),
+            RowId::Normal(p) => format!("{}.normal", p.name()),
+            RowId::BodyCoupling => "body.coupling".into(),
+            RowId::KneeLock => "knee2.lock".into(),
+            RowId::AnkleLock(leg) => format!("ankle{}.lock", leg.number()),
+        };
+        f.pad(&text)
+    }
+}
+
+impl serde::Serialize for RowId {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}
+
 impl Constraint {
+    /// The identifiers of the rows, in order (at most two).
+    pub fn row_ids(&self) -> impl Iterator<Item = RowId> {
+        let ids: [Option<RowId>; 2] = match *self {
+            Constraint::BodyCoupling => [Some(RowId::BodyCoupling), None],
+            Constraint::PointFixed { point, .. } => {
+                [Some(RowId::Tangential(point)), Some(RowId::Normal(point))]
+            }
+            Constraint::PointHeight { point, .. } => [Some(RowId::Normal(point)), None],
+            Constraint::KneeLock => [Some(RowId::KneeLock), None],
+            Constraint::FootLocked(leg) => [Some(RowId::AnkleLock(leg)), None],
+        };
+        ids.into_iter().flatten()
+    }
+
     /// Number of rows.
     pub fn rows(&self) -> usize {
         match self {
@@ -131,15 +182,18 @@ impl Constraint {
 pub struct ConstraintSet {
     items: Vec<Constraint>,
     names: Vec<String>,
+    ids: Vec<RowId>,
 }
 
 impl ConstraintSet {
     /// Check every constraint against the walker's topology and the row capacity.
     pub fn new(walker: &Walker, items: &[Constraint]) -> Result<Self, ModelError> {
         let mut names = Vec::new();
+        let mut ids = Vec::new();
         for c in items {
             c.check(walker)?;
             names.extend(c.row_names());
+            ids.extend(c.row_ids());
         }
         if names.len() > MAX_ROWS {
             return Err(ModelError::TooManyConstraints {
@@ -150,6 +204,7 @@ impl ConstraintSet {
         Ok(ConstraintSet {
             items: items.to_vec(),
             names,
+            ids,
         })
     }
     /// The constraints.
@@ -167,6 +222,14 @@ impl ConstraintSet {
     /// Index of a named row.
     pub fn row(&self, name: &str) -> Option<usize> {
         self.names.iter().position(|n| n == name)
+    }
+    /// Row identifiers in order (the same rows as [`ConstraintSet::row_names`]).
+    pub fn row_ids(&self) -> &[RowId] {
+        &self.ids
+    }
+    /// Index of a row by its identifier (no allocation, unlike [`ConstraintSet::row`]).
+    pub fn row_of(&self, id: RowId) -> Option<usize> {
+        self.ids.iter().position(|&r| r == id)
     }
 }
 
@@ -740,4 +803,36 @@ fn backward<const N: usize>(l: &[[f64; N]], n: usize, b: &mut [f64]) {
 fn chol_solve<const N: usize>(l: &[[f64; N]], n: usize, b: &mut [f64]) {
     forward(l, n, b);
     backward(l, n, b);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn row_ids_display_as_the_row_names() {
+        let all = [
+            Constraint::BodyCoupling,
+            Constraint::PointFixed {
+                point: Point::Heel(Leg::One),
+                anchor: [0.0; 2],
+            },
+            Constraint::PointHeight {
+                point: Point::Toe(Leg::Two),
+                height: 0.0,
+            },
+            Constraint::PointFixed {
+                point: Point::Foot(Leg::Two),
+                anchor: [0.0; 2],
+            },
+            Constraint::KneeLock,
+            Constraint::FootLocked(Leg::One),
+            Constraint::FootLocked(Leg::Two),
+        ];
+        for c in all {
+            let ids: Vec<String> = c.row_ids().map(|r| r.to_string()).collect();
+            assert_eq!(ids, c.row_names(), "{c:?}");
+        }
+        assert_eq!(format!("{:<14}|", RowId::KneeLock), "knee2.lock    |");
+    }
 }

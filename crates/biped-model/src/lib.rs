@@ -58,8 +58,8 @@ pub mod params;
 pub mod walker;
 
 pub use constraints::{
-    Constraint, ConstraintSet, ImpactSolution, KktSolution, Residual, Stabilization, Workspace,
-    MAX_ROWS,
+    Constraint, ConstraintSet, ImpactSolution, KktSolution, Residual, RowId, Stabilization,
+    Workspace, MAX_ROWS,
 };
 pub use error::ModelError;
 pub use params::{
