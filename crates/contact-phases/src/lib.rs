@@ -33,10 +33,14 @@ pub mod config;
 pub mod error;
 pub mod gsection;
 pub mod hybrid;
+pub mod impact;
 pub mod label;
+pub mod metrics;
+pub mod phase_system;
 pub mod record;
 pub mod section;
 pub mod sim;
+pub mod step;
 
 pub use config::tolerance_problem;
 pub use config::{
@@ -46,7 +50,12 @@ pub use config::{
 pub use error::PhaseError;
 pub use gsection::{general_section, general_state, GeneralSection};
 pub use hybrid::{AnkleMode, ContactKind, FootContact, FootPoint, HybridState, KneeState};
+pub use impact::{
+    knee_lock, resolve_impact, settle_into, touchdown, ImpactOptions, ImpactOutcome, PostImpactSet,
+    Unilateral,
+};
 pub use label::{LabelError, PaperLabel, PhaseLabel};
+pub use phase_system::{GuardKind, PhaseOptions, PhaseSystem, ARM_MARGIN};
 pub use record::{
     classify, Chatter, EventRecord, Failure, FailureKind, GaitClass, Ledger, PhaseEntry, Sample,
     StepRecord, GAITS,
@@ -54,4 +63,5 @@ pub use record::{
 pub use section::{
     section_from_state, section_names, state_from_section, FullState, MAX_STATE_VALUE,
 };
-pub use sim::{Simulation, Simulator, Walk, ARM_MARGIN, MAX_INTEGRATOR_STEPS};
+pub use sim::{Simulation, Simulator, Walk, MAX_INTEGRATOR_STEPS};
+pub use step::SampleSink;

@@ -1,0 +1,741 @@
+//! The step loop (paper section 3.1; MODEL.md 6 and 7): from the section (just after
+//! foot-strike and the leg swap) the walker is integrated phase by phase, each phase a
+//! [`PhaseSystem`] advanced by one [`Solver`] to its next guard crossing; each crossing is
+//! handled (a release, a touchdown or knee-lock impact from [`crate::impact`], arming, an ankle
+//! mode switch, a failure) and recorded; at foot-strike the legs swap and the step ends.
+//!
+//! Released points must not move (impact) or accelerate (release) into the ground: the
+//! violation is recorded, or is a failure under `sim.strict`. Dense samples go to the caller's
+//! [`SampleSink`] (a no-op on `()`), every `sim.sample_dt` seconds.
+
+use std::ops::ControlFlow;
+
+use biped_model::{FeetKind, Leg, ModelError, Point, Stabilization, Workspace};
+use integrators::{Advance, Observer, Solver, SolverOptions, Stepper};
+
+use crate::config::SectionEvent;
+use crate::hybrid::{AnkleMode, FootPoint, KneeState};
+use crate::impact::{
+    apply_released, knee_lock, release_unilateral, settle_into, touchdown, Settled, Touchdown,
+    TouchdownOptions, Unilateral,
+};
+use crate::label::{PaperLabel, PhaseLabel};
+use crate::metrics::{energies, StepEnd, StepMetrics};
+use crate::phase_system::{
+    ankle_torques, height_x, hip_torque, GuardKind, PhaseSystem, WORK_INTEGRALS,
+};
+use crate::record::{EventRecord, Failure, FailureKind, PhaseEntry, Sample, StepRecord};
+use crate::section::{section_from_state, FullState};
+use crate::sim::{Simulator, MAX_INTEGRATOR_STEPS};
+
+/// Where the dense samples of a walk go ([`crate::Walk::next_step`]). `()` wants none (and
+/// costs nothing); a `Vec<Sample>` collects them.
+pub trait SampleSink {
+    /// Whether samples are wanted at all (they are taken every `sim.sample_dt` seconds, and
+    /// only if that is positive).
+    fn wants_samples(&self) -> bool {
+        true
+    }
+    /// One sample, in time order.
+    fn sample(&mut self, sample: Sample);
+}
+
+impl SampleSink for () {
+    fn wants_samples(&self) -> bool {
+        false
+    }
+    fn sample(&mut self, _sample: Sample) {}
+}
+
+impl SampleSink for Vec<Sample> {
+    fn sample(&mut self, sample: Sample) {
+        self.push(sample);
+    }
+}
+
+/// The dense samples of one step: the sink, the next sample time and the shift of `x_h` from
+/// the integrated frame to the caller's.
+pub(crate) struct Sampling<'s> {
+    pub sink: &'s mut dyn SampleSink,
+    pub next: f64,
+    pub x_offset: f64,
+}
+
+/// What the step loop does at each accepted integrator step of a phase: the friction and
+/// scuffing checks and, when asked for, the dense samples.
+struct Watch<'r, 'a, 's> {
+    run: &'r mut StepRun<'a>,
+    samples: Option<&'r mut Sampling<'s>>,
+    /// Accepted integrator steps so far in this walker step, bounded by
+    /// [`MAX_INTEGRATOR_STEPS`].
+    steps: &'r mut usize,
+}
+
+impl<'p> Observer<PhaseSystem<'p>> for Watch<'_, '_, '_> {
+    fn on_step(&mut self, sys: &mut PhaseSystem<'p>, solver: &mut Solver) -> ControlFlow<()> {
+        *self.steps += 1;
+        if *self.steps > MAX_INTEGRATOR_STEPS {
+            return ControlFlow::Break(());
+        }
+        let tol = self.run.sim.tol_force;
+        self.run.m.observe(sys, solver.y(), tol);
+        if let Some(s) = self.samples.as_deref_mut() {
+            self.run.sample(solver, sys, s);
+        }
+        ControlFlow::Continue(())
+    }
+}
+
+/// The mutable state of one step in progress.
+pub(crate) struct StepRun<'a> {
+    sim: &'a Simulator,
+    st: FullState,
+    t0: f64,
+    index: usize,
+    x0: f64,
+    m: StepMetrics,
+    phases: Vec<PhaseEntry>,
+    open: Option<(PhaseLabel, f64)>,
+    events: Vec<EventRecord>,
+    failure: Option<Failure>,
+    ws: Workspace,
+    settled: Settled,
+    step_length: f64,
+    section: Option<Vec<f64>>,
+    pub(crate) stop_at: SectionEvent,
+    stopped: Option<PhaseLabel>,
+    end_energy: Option<(f64, f64, f64)>,
+}
+
+fn point_name(leg: Leg, pt: FootPoint) -> String {
+    pt.point(leg).name()
+}
+
+fn event(t: f64, kind: impl Into<String>, released: Vec<String>) -> EventRecord {
+    EventRecord {
+        t,
+        kind: kind.into(),
+        label: None,
+        impulses: vec![],
+        released,
+        energy_change: 0.0,
+    }
+}
+
+impl<'a> StepRun<'a> {
+    pub(crate) fn new(sim: &'a Simulator, start: &FullState, index: usize) -> Self {
+        let w = &sim.walker;
+        let e0 = energies(w, &start.q, &start.qd).unwrap_or((f64::NAN, f64::NAN, f64::NAN));
+        let x0 = height_x(w, Point::Ankle(Leg::One), &start.q);
+        StepRun {
+            sim,
+            st: start.clone(),
+            t0: start.t,
+            index,
+            x0,
+            m: StepMetrics::new(e0),
+            phases: Vec::new(),
+            open: None,
+            events: Vec::new(),
+            failure: None,
+            ws: Workspace::new(),
+            settled: Settled::default(),
+            step_length: f64::NAN,
+            section: None,
+            stop_at: SectionEvent::FootStrike,
+            stopped: None,
+            end_energy: None,
+        }
+    }
+
+    fn fail(&mut self, kind: FailureKind, detail: impl Into<String>) {
+        if self.failure.is_none() {
+            self.failure = Some(Failure {
+                kind,
+                t: self.st.t - self.t0,
+                detail: detail.into(),
+            });
+        }
+    }
+
+    fn rel_t(&self) -> f64 {
+        self.st.t - self.t0
+    }
+
+    /// Close the open continuous phase and open the one of the current hybrid state if its
+    /// label differs.
+    fn relabel(&mut self) {
+        let label = self.st.hybrid.label(&self.sim.walker);
+        let t = self.rel_t();
+        match &self.open {
+            Some((l, _)) if *l == label => {}
+            _ => {
+                self.close_phase();
+                self.open = Some((label, t));
+            }
+        }
+    }
+
+    fn close_phase(&mut self) {
+        if let Some((label, t)) = self.open.take() {
+            self.phases.push(PhaseEntry {
+                label,
+                t,
+                duration: self.rel_t() - t,
+                impact: false,
+            });
+        }
+    }
+
+    fn push_impact(&mut self, label: PhaseLabel) {
+        self.close_phase();
+        self.phases.push(PhaseEntry {
+            label,
+            t: self.rel_t(),
+            duration: 0.0,
+            impact: true,
+        });
+    }
+
+    fn log_contact(&mut self, leg: Leg, pt: FootPoint, made: bool) {
+        let t = self.rel_t();
+        self.m.contacts.push((pt.point(leg), t, made));
+    }
+
+    fn log_released(&mut self, released: &[Unilateral]) {
+        for u in released {
+            if let Unilateral::Contact(l, p) = *u {
+                self.log_contact(l, p, false);
+            }
+        }
+    }
+
+    fn book_resets(&mut self, resets: &[f64]) {
+        for e in resets {
+            self.m.foot_resets += e;
+        }
+    }
+
+    /// Release `u` at the current state ([`release_unilateral`]) and book it.
+    fn apply_release(&mut self, u: Unilateral) {
+        if let Unilateral::Contact(leg, pt) = u {
+            self.log_contact(leg, pt, false);
+        }
+        if let Some(e) = release_unilateral(&self.sim.walker, &mut self.st, u) {
+            self.m.foot_resets += e;
+        }
+    }
+
+    /// The paper's force check at the current state ([`settle_into`]), booked; returns the
+    /// names of the constraints released.
+    fn settle(&mut self) -> Result<Vec<String>, ModelError> {
+        let sim = self.sim;
+        let mut out = std::mem::take(&mut self.settled);
+        let res = settle_into(
+            &sim.walker,
+            &sim.config.hip_torque,
+            &mut self.st,
+            sim.tol_force,
+            &mut self.ws,
+            &mut out,
+        );
+        self.log_released(&out.released);
+        self.book_resets(&out.foot_resets);
+        let names = match res {
+            Ok(()) => {
+                if let Some(v) = out.violation {
+                    self.record_violation(v);
+                }
+                Ok(out.released.iter().map(|u| u.to_string()).collect())
+            }
+            Err(e) => Err(e),
+        };
+        self.settled = out;
+        names
+    }
+
+    fn record_violation(&mut self, viol: f64) {
+        let tol = 1e-8
+            * (self.sim.walker.params().gravity * self.sim.walker.params().leg_length)
+                .sqrt()
+                .max(1.0);
+        self.m.violation = self.m.violation.max(viol);
+        if viol > tol && self.sim.config.sim.strict {
+            self.fail(
+                FailureKind::Complementarity,
+                format!("a released constraint moves into the ground ({viol:.3e})"),
+            );
+        }
+    }
+
+    /// A touchdown of `pt` of `leg` ([`touchdown`]), booked. Returns whether the step ended
+    /// (foot-strike).
+    fn touchdown(&mut self, leg: Leg, pt: FootPoint) -> Result<bool, ModelError> {
+        let sim = self.sim;
+        let w = &sim.walker;
+        let pre = self.st.hybrid;
+        let opts = TouchdownOptions {
+            arrival_ankle: sim.config.sim.arrival_ankle,
+            tol_impulse: sim.tol_impulse,
+        };
+        let hit = match touchdown(w, &self.st, leg, pt, &opts, &mut self.ws)? {
+            Touchdown::Scuff => {
+                self.st.hybrid.armed = false;
+                let kind = format!(
+                    "scuff {} (not ahead of the stance ankle)",
+                    point_name(leg, pt)
+                );
+                self.events.push(event(self.rel_t(), kind, vec![]));
+                return Ok(false);
+            }
+            Touchdown::Graze => {
+                let kind = format!(
+                    "touchdown {} (released again: no impact)",
+                    point_name(leg, pt)
+                );
+                self.events.push(event(self.rel_t(), kind, vec![]));
+                return Ok(false);
+            }
+            Touchdown::ShankRelease => {
+                self.fail(
+                    FailureKind::ShankRelease,
+                    format!("{} struck with the swing knee flexed", point_name(leg, pt)),
+                );
+                return Ok(false);
+            }
+            Touchdown::Impact(hit) => hit,
+        };
+        let out = hit.outcome;
+        let label = hit.label;
+        self.st.qd = out.qd;
+        self.st.hybrid = out.hybrid;
+        self.log_contact(leg, pt, true);
+        let ke_after = w.kinetic_energy(&self.st.q, &self.st.qd)?;
+        let ke_before = hit.kinetic_before;
+        self.m.impacts += ke_after - ke_before;
+        let mut released: Vec<String> = out.released.iter().map(|u| u.to_string()).collect();
+        self.log_released(&out.released);
+        let mut resets = Vec::new();
+        apply_released(w, &mut self.st, &pre, &out.released, true, &mut resets);
+        self.book_resets(&resets);
+        self.record_violation(out.violation);
+        self.push_impact(label);
+        let impulses: Vec<(String, f64)> = out
+            .impulses
+            .iter()
+            .map(|(r, v)| (r.to_string(), *v))
+            .collect();
+        if hit.foot_strike {
+            self.events.push(EventRecord {
+                t: self.rel_t(),
+                kind: format!("foot-strike {}", point_name(leg, pt)),
+                label: Some(label),
+                impulses,
+                released,
+                energy_change: ke_after - ke_before,
+            });
+            return Ok(true);
+        }
+        released.extend(self.settle()?);
+        if self.stop_at == SectionEvent::HeelStrike
+            && leg == Leg::Two
+            && hit.from_air
+            && pt == FootPoint::Heel
+        {
+            self.stopped = Some(label);
+        }
+        self.events.push(EventRecord {
+            t: self.rel_t(),
+            kind: format!("touchdown {}", point_name(leg, pt)),
+            label: Some(label),
+            impulses,
+            released,
+            energy_change: ke_after - ke_before,
+        });
+        self.relabel();
+        Ok(false)
+    }
+
+    /// The knee-lock impact C ([`knee_lock`]), booked.
+    fn knee_lock(&mut self) -> Result<(), ModelError> {
+        let sim = self.sim;
+        let w = &sim.walker;
+        let pre = self.st.hybrid;
+        let lock = knee_lock(
+            w,
+            &self.st,
+            sim.config.sim.arming,
+            sim.tol_impulse,
+            &mut self.ws,
+        )?;
+        let out = lock.outcome;
+        self.st.qd = out.qd;
+        self.st.hybrid = out.hybrid;
+        let ke_after = w.kinetic_energy(&self.st.q, &self.st.qd)?;
+        let ke_before = lock.kinetic_before;
+        self.m.impacts += ke_after - ke_before;
+        let mut released: Vec<String> = out.released.iter().map(|u| u.to_string()).collect();
+        self.log_released(&out.released);
+        let mut resets = Vec::new();
+        apply_released(w, &mut self.st, &pre, &out.released, false, &mut resets);
+        self.book_resets(&resets);
+        self.record_violation(out.violation);
+        self.push_impact(PaperLabel::C.into());
+        if lock.arm {
+            self.st.hybrid.armed = true;
+        }
+        released.extend(self.settle()?);
+        self.events.push(EventRecord {
+            t: self.rel_t(),
+            kind: "knee-lock".into(),
+            label: Some(PaperLabel::C.into()),
+            impulses: out
+                .impulses
+                .iter()
+                .map(|(r, v)| (r.to_string(), *v))
+                .collect(),
+            released,
+            energy_change: ke_after - ke_before,
+        });
+        self.relabel();
+        if self.stop_at == SectionEvent::KneeLock {
+            self.stopped = Some(PaperLabel::C.into());
+        }
+        Ok(())
+    }
+
+    /// The leg swap at foot-strike (MODEL.md 6): leg 2 becomes the rigid stance leg, leg 1 the
+    /// swing leg with its knee on the stop; feet and ankle modes go with their legs.
+    fn swap(&mut self) {
+        let c = *self.sim.walker.coords();
+        for v in [&mut self.st.q, &mut self.st.qd] {
+            let (t1, t2) = (v[c.theta1], v[c.theta2]);
+            v[c.theta1] = t2;
+            v[c.theta2] = t1;
+            if let Some(i) = c.theta2s {
+                v[i] = t1;
+            }
+            if let (Some(a), Some(b)) = (c.theta1f, c.theta2f) {
+                v.swap(a, b);
+            }
+        }
+        let h = &mut self.st.hybrid;
+        h.contact.swap(0, 1);
+        h.ankle.swap(0, 1);
+        h.knee = KneeState::Stop;
+        h.armed = false;
+    }
+
+    fn project(&mut self) -> Result<(), ModelError> {
+        let w = &self.sim.walker;
+        let set = self.st.hybrid.constraints(w)?;
+        w.project_positions(&set, &mut self.st.q, 1e-12, 10, &mut self.ws)?;
+        w.project_velocities(&set, &self.st.q, &mut self.st.qd, &mut self.ws)?;
+        Ok(())
+    }
+
+    /// The dense samples up to the solver's time (its interpolant), with their contact forces.
+    fn sample(&mut self, solver: &mut Solver, sys: &mut PhaseSystem<'_>, s: &mut Sampling<'_>) {
+        if s.next <= solver.t() && solver.prepare_dense(sys).is_err() {
+            return;
+        }
+        let dt = self.sim.config.sim.sample_dt;
+        let w = &self.sim.walker;
+        let n = w.dof();
+        let x_h = w.coords().x_h;
+        let mut y = vec![0.0; 2 * n + WORK_INTEGRALS];
+        while s.next <= solver.t() {
+            if solver.dense(s.next, &mut y).is_err() {
+                break;
+            }
+            let h = self.st.hybrid;
+            let mut forces = Vec::new();
+            if let Ok(set) = h.constraints(w) {
+                let tq = ankle_torques(
+                    w,
+                    &h,
+                    &y[..n],
+                    hip_torque(w, &self.sim.config.hip_torque, &h),
+                );
+                if w.kkt_solve_into(
+                    &y[..n],
+                    &y[n..2 * n],
+                    &tq,
+                    &set,
+                    Stabilization::default(),
+                    &mut self.ws,
+                )
+                .is_ok()
+                {
+                    forces = set
+                        .row_names()
+                        .iter()
+                        .cloned()
+                        .zip(self.ws.multipliers().iter().copied())
+                        .collect();
+                }
+            }
+            let mut q = y[..n].to_vec();
+            q[x_h] += s.x_offset;
+            s.sink.sample(Sample {
+                t: s.next,
+                step: self.index,
+                q,
+                qd: y[n..2 * n].to_vec(),
+                label: h.label(w),
+                forces,
+            });
+            s.next += dt;
+        }
+    }
+
+    /// Integrate phase after phase until foot-strike or a failure, with one solver for every
+    /// phase (reset at each event, its buffers kept): `solver`, built from `sim` if it is
+    /// `None`.
+    pub(crate) fn run(
+        &mut self,
+        samples: Option<&mut Sampling<'_>>,
+        solver: &mut Option<Solver>,
+    ) -> Option<FullState> {
+        if solver.is_none() {
+            // The work bound of a step is MAX_INTEGRATOR_STEPS accepted steps (counted by the
+            // observer, across phases); the solver's own attempt budget per phase lies above it.
+            let opts = SolverOptions {
+                max_steps: 4 * MAX_INTEGRATOR_STEPS,
+                ..SolverOptions::from(&self.sim.config.sim)
+            };
+            match Solver::new(&opts) {
+                Ok(s) => *solver = Some(s),
+                Err(e) => {
+                    self.fail(FailureKind::Numerical, e.to_string());
+                    return None;
+                }
+            }
+        }
+        let s = solver.as_mut()?;
+        self.phases(s, samples)
+    }
+
+    /// The phase loop of [`StepRun::run`].
+    fn phases(
+        &mut self,
+        solver: &mut Solver,
+        mut samples: Option<&mut Sampling<'_>>,
+    ) -> Option<FullState> {
+        let sim = self.sim;
+        let n = sim.walker.dof();
+        let o = sim.config.sim;
+        if let Some(s) = samples.as_deref_mut() {
+            s.next = self.st.t;
+        }
+        // Accepted integrator steps in this step of the walker (all phases).
+        let mut integrator_steps = 0usize;
+        match self.settle() {
+            Ok(released) if !released.is_empty() => {
+                self.events.push(event(0.0, "start: force check", released))
+            }
+            Ok(_) => {}
+            Err(e) => {
+                self.fail(FailureKind::Numerical, e.to_string());
+                return None;
+            }
+        }
+        self.relabel();
+        let t_max = self.t0 + o.max_step_time;
+        let mut n_events = 0usize;
+        let phase_opts = sim.phase_options();
+        let mut y = Vec::with_capacity(2 * n + WORK_INTEGRALS);
+        let mut y_end = Vec::with_capacity(2 * n + WORK_INTEGRALS);
+        loop {
+            if self.failure.is_some() {
+                return None;
+            }
+            if !self.st.hybrid.contact.iter().any(|c| c.on_ground()) {
+                self.fail(FailureKind::Running, "no ground contact left");
+                return None;
+            }
+            let hip = hip_torque(&sim.walker, &sim.config.hip_torque, &self.st.hybrid);
+            let mut sys = match PhaseSystem::new(&sim.walker, &self.st.hybrid, hip, &phase_opts) {
+                Ok(s) => s,
+                Err(e) => {
+                    self.fail(FailureKind::Numerical, e.to_string());
+                    return None;
+                }
+            };
+            y.clear();
+            y.extend_from_slice(&self.st.q);
+            y.extend_from_slice(&self.st.qd);
+            y.extend_from_slice(&self.m.w);
+            let before = solver.stats().rhs_evals;
+            if let Err(e) = solver.reset(&mut sys, self.st.t, &y) {
+                let detail = sys
+                    .take_error()
+                    .map_or_else(|| e.to_string(), |m| m.to_string());
+                self.fail(FailureKind::Numerical, detail);
+                return None;
+            }
+            let mut watch = Watch {
+                run: &mut *self,
+                samples: samples.as_deref_mut(),
+                steps: &mut integrator_steps,
+            };
+            let event = match solver.advance(&mut sys, t_max, &mut watch) {
+                Ok(Advance::Event(e)) => Some(e),
+                Ok(Advance::StopTime) => None,
+                Ok(Advance::Interrupted) => {
+                    self.st.t = solver.t();
+                    self.fail(
+                        FailureKind::Numerical,
+                        format!(
+                            "over {MAX_INTEGRATOR_STEPS} integrator steps in one step \
+                             (a stiff walker: a spring or damper too strong for its \
+                             masses?)"
+                        ),
+                    );
+                    return None;
+                }
+                Err(e) => {
+                    let detail = sys
+                        .take_error()
+                        .map_or_else(|| e.to_string(), |m| m.to_string());
+                    self.st.t = solver.t();
+                    self.fail(FailureKind::Numerical, detail);
+                    return None;
+                }
+            };
+            self.m.rhs_evals += solver.stats().rhs_evals - before;
+            y_end.clear();
+            y_end.extend_from_slice(solver.y());
+            if let Some(s) = samples.as_deref_mut() {
+                self.sample(solver, &mut sys, s);
+            }
+            self.st.t = solver.t();
+            self.st.q.copy_from_slice(&y_end[..n]);
+            self.st.qd.copy_from_slice(&y_end[n..2 * n]);
+            self.m.w.copy_from_slice(&y_end[2 * n..]);
+            let Some(e) = event else {
+                self.fail(
+                    FailureKind::StepTime,
+                    format!("no foot-strike within {} s", o.max_step_time),
+                );
+                return None;
+            };
+            n_events += 1;
+            if n_events > o.max_events {
+                self.fail(
+                    FailureKind::TooManyEvents,
+                    format!("more than {} events in one step", o.max_events),
+                );
+                return None;
+            }
+            if let Err(err) = self.project() {
+                self.fail(FailureKind::Numerical, err.to_string());
+                return None;
+            }
+            self.m.observe(&mut sys, &y_end, sim.tol_force);
+            let kind = sys.guard_kinds()[e.guard];
+            let ended = match self.handle(kind) {
+                Ok(ended) => ended,
+                Err(err) => {
+                    self.fail(FailureKind::Numerical, err.to_string());
+                    return None;
+                }
+            };
+            if ended {
+                return self.end_step();
+            }
+            if self.stopped.is_some() && self.failure.is_none() {
+                // The section event of `step_to`: stop here, no leg swap.
+                return Some(self.st.clone());
+            }
+        }
+    }
+
+    /// Handle one guard crossing; returns whether the step ended.
+    fn handle(&mut self, kind: GuardKind) -> Result<bool, ModelError> {
+        let w = &self.sim.walker;
+        match kind {
+            GuardKind::Release { leg, point, .. } => {
+                self.apply_release(Unilateral::Contact(leg, point));
+                let mut released = vec![point_name(leg, point)];
+                released.extend(self.settle()?);
+                let kind = format!("release {}", point_name(leg, point));
+                self.events.push(event(self.rel_t(), kind, released));
+                self.relabel();
+            }
+            GuardKind::KneeRelease { .. } => {
+                self.apply_release(Unilateral::Knee);
+                let mut released = vec!["knee2".to_string()];
+                released.extend(self.settle()?);
+                self.events
+                    .push(event(self.rel_t(), "knee-release", released));
+                self.relabel();
+            }
+            GuardKind::KneeLock => self.knee_lock()?,
+            GuardKind::Touchdown { leg, point } => {
+                if self.touchdown(leg, point)? {
+                    return Ok(true);
+                }
+            }
+            GuardKind::Arm => {
+                self.st.hybrid.armed = true;
+                self.events.push(event(self.rel_t(), "arm", vec![]));
+            }
+            GuardKind::AnkleSwitch { leg } => {
+                self.st.hybrid.ankle[leg.index()] = AnkleMode::Stiff;
+                let kind = format!("ankle-mode2 foot{}", leg.number());
+                self.events.push(event(self.rel_t(), kind, vec![]));
+            }
+            GuardKind::Fall { leg, .. } => {
+                let th = self.st.q[w.coords().thigh(leg)];
+                self.fail(
+                    FailureKind::Fall,
+                    format!("leg {} angle {th:.3} rad", leg.number()),
+                );
+            }
+            GuardKind::Stopped => self.fail(FailureKind::Stopped, "kinetic energy vanished"),
+        }
+        Ok(false)
+    }
+
+    fn end_step(&mut self) -> Option<FullState> {
+        let w = &self.sim.walker;
+        let x1 = height_x(w, Point::Ankle(Leg::Two), &self.st.q);
+        self.step_length = (x1 - self.x0) / w.params().leg_length;
+        self.end_energy = energies(w, &self.st.q, &self.st.qd).ok();
+        self.swap();
+        let mut next = self.st.clone();
+        let (_, z) = section_from_state(w, &next);
+        self.section = Some(z);
+        next.hybrid.ankle[0] = if w.params().topology.feet == FeetKind::Flat {
+            AnkleMode::Loading
+        } else {
+            AnkleMode::Locked
+        };
+        Some(next)
+    }
+
+    /// The step's record ([`StepMetrics::finish`]).
+    pub(crate) fn finish(mut self) -> StepRecord {
+        self.close_phase();
+        let sim = self.sim;
+        let e1 = self
+            .end_energy
+            .or_else(|| energies(&sim.walker, &self.st.q, &self.st.qd).ok())
+            .unwrap_or((f64::NAN, f64::NAN, f64::NAN));
+        let end = StepEnd {
+            index: self.index,
+            t0: self.t0,
+            t_end: self.st.t,
+            phases: self.phases,
+            events: self.events,
+            step_length: self.step_length,
+            e1,
+            failure: self.failure,
+            section: self.section,
+            stopped: self.stopped,
+        };
+        self.m
+            .finish(&sim.walker, &sim.config.sim, sim.energy_scale, end)
+    }
+}
