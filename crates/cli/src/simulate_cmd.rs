@@ -325,7 +325,7 @@ impl Outputs {
                 .write_record([
                     s.index.to_string(),
                     format!("{}", s.t_start + e.t),
-                    e.kind.clone(),
+                    e.kind.to_string(),
                     e.label.map(|l| l.to_string()).unwrap_or_default(),
                     e.released.join(";"),
                     format!("{:e}", e.energy_change),

@@ -31,6 +31,7 @@
 
 pub mod config;
 pub mod error;
+pub mod event;
 pub mod gsection;
 pub mod hybrid;
 pub mod impact;
@@ -48,6 +49,7 @@ pub use config::{
     WalkerConfig, MAX_TOL, MIN_TOL, PAPER_STIFFNESS, PRESETS,
 };
 pub use error::PhaseError;
+pub use event::{EventKind, EventKindError};
 pub use gsection::{general_section, general_state, GeneralSection};
 pub use hybrid::{AnkleMode, ContactKind, FootContact, FootPoint, HybridState, KneeState};
 pub use impact::{

@@ -3,6 +3,7 @@
 
 use serde::Serialize;
 
+use crate::event::EventKind;
 use crate::label::PhaseLabel;
 
 /// One entry of a step's label sequence: a continuous phase (with a duration) or an impact
@@ -31,9 +32,9 @@ impl PhaseEntry {
 pub struct EventRecord {
     /// Time since the start of the step, s.
     pub t: f64,
-    /// What happened: `release heel1`, `touchdown toe2`, `knee-release`, `knee-lock`,
+    /// What happened, shown `release heel1`, `touchdown toe2`, `knee-release`, `knee-lock`,
     /// `ankle-mode2 foot1`, `arm`, ...
-    pub kind: String,
+    pub kind: EventKind,
     /// The impact label (`C`, `F`, `G`, `K`, `L`, `M` or descriptive) for impacts.
     pub label: Option<PhaseLabel>,
     /// Impulses of the impact, N s (N m s for joint rows), by row name.

@@ -14,6 +14,7 @@ use biped_model::{FeetKind, Leg, ModelError, Point, Stabilization, Workspace};
 use integrators::{Advance, Observer, Solver, SolverOptions, Stepper};
 
 use crate::config::SectionEvent;
+use crate::event::EventKind;
 use crate::hybrid::{AnkleMode, FootPoint, KneeState};
 use crate::impact::{
     apply_released, knee_lock, release_unilateral, settle_into, touchdown, Settled, Touchdown,
@@ -111,10 +112,10 @@ fn point_name(leg: Leg, pt: FootPoint) -> String {
     pt.point(leg).name()
 }
 
-fn event(t: f64, kind: impl Into<String>, released: Vec<String>) -> EventRecord {
+fn event(t: f64, kind: EventKind, released: Vec<String>) -> EventRecord {
     EventRecord {
         t,
-        kind: kind.into(),
+        kind,
         label: None,
         impulses: vec![],
         released,
@@ -281,19 +282,13 @@ impl<'a> StepRun<'a> {
         let hit = match touchdown(w, &self.st, leg, pt, &opts, &mut self.ws)? {
             Touchdown::Scuff => {
                 self.st.hybrid.armed = false;
-                let kind = format!(
-                    "scuff {} (not ahead of the stance ankle)",
-                    point_name(leg, pt)
-                );
-                self.events.push(event(self.rel_t(), kind, vec![]));
+                self.events
+                    .push(event(self.rel_t(), EventKind::Scuff(pt.point(leg)), vec![]));
                 return Ok(false);
             }
             Touchdown::Graze => {
-                let kind = format!(
-                    "touchdown {} (released again: no impact)",
-                    point_name(leg, pt)
-                );
-                self.events.push(event(self.rel_t(), kind, vec![]));
+                self.events
+                    .push(event(self.rel_t(), EventKind::Graze(pt.point(leg)), vec![]));
                 return Ok(false);
             }
             Touchdown::ShankRelease => {
@@ -328,7 +323,7 @@ impl<'a> StepRun<'a> {
         if hit.foot_strike {
             self.events.push(EventRecord {
                 t: self.rel_t(),
-                kind: format!("foot-strike {}", point_name(leg, pt)),
+                kind: EventKind::FootStrike(pt.point(leg)),
                 label: Some(label),
                 impulses,
                 released,
@@ -346,7 +341,7 @@ impl<'a> StepRun<'a> {
         }
         self.events.push(EventRecord {
             t: self.rel_t(),
-            kind: format!("touchdown {}", point_name(leg, pt)),
+            kind: EventKind::Touchdown(pt.point(leg)),
             label: Some(label),
             impulses,
             released,
@@ -387,7 +382,7 @@ impl<'a> StepRun<'a> {
         released.extend(self.settle()?);
         self.events.push(EventRecord {
             t: self.rel_t(),
-            kind: "knee-lock".into(),
+            kind: EventKind::KneeLock,
             label: Some(PaperLabel::C.into()),
             impulses: out
                 .impulses
@@ -532,7 +527,8 @@ impl<'a> StepRun<'a> {
         let mut integrator_steps = 0usize;
         match self.settle() {
             Ok(released) if !released.is_empty() => {
-                self.events.push(event(0.0, "start: force check", released))
+                self.events
+                    .push(event(0.0, EventKind::StartForceCheck, released))
             }
             Ok(_) => {}
             Err(e) => {
@@ -659,7 +655,7 @@ impl<'a> StepRun<'a> {
                 self.apply_release(Unilateral::Contact(leg, point));
                 let mut released = vec![point_name(leg, point)];
                 released.extend(self.settle()?);
-                let kind = format!("release {}", point_name(leg, point));
+                let kind = EventKind::Release(point.point(leg));
                 self.events.push(event(self.rel_t(), kind, released));
                 self.relabel();
             }
@@ -668,7 +664,7 @@ impl<'a> StepRun<'a> {
                 let mut released = vec!["knee2".to_string()];
                 released.extend(self.settle()?);
                 self.events
-                    .push(event(self.rel_t(), "knee-release", released));
+                    .push(event(self.rel_t(), EventKind::KneeRelease, released));
                 self.relabel();
             }
             GuardKind::KneeLock => self.knee_lock()?,
@@ -679,11 +675,12 @@ impl<'a> StepRun<'a> {
             }
             GuardKind::Arm => {
                 self.st.hybrid.armed = true;
-                self.events.push(event(self.rel_t(), "arm", vec![]));
+                self.events
+                    .push(event(self.rel_t(), EventKind::Arm, vec![]));
             }
             GuardKind::AnkleSwitch { leg } => {
                 self.st.hybrid.ankle[leg.index()] = AnkleMode::Stiff;
-                let kind = format!("ankle-mode2 foot{}", leg.number());
+                let kind = EventKind::AnkleStiff(leg);
                 self.events.push(event(self.rel_t(), kind, vec![]));
             }
             GuardKind::Fall { leg, .. } => {

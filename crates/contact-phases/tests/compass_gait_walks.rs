@@ -22,7 +22,7 @@ fn walks_fifty_steps_and_settles() {
         assert_eq!(
             s.events
                 .iter()
-                .filter(|e| e.kind.starts_with("foot-strike"))
+                .filter(|e| e.kind.to_string().starts_with("foot-strike"))
                 .count(),
             1
         );

@@ -25,8 +25,9 @@ fn swing_toe_under_the_ground_before_arming_is_scuffing() {
         .position(|e| e.kind == "arm")
         .expect("the swing ankle passes the stance ankle");
     for e in &rec.events[..arm] {
+        let kind = e.kind.to_string();
         assert!(
-            !(e.kind.contains("heel2") || e.kind.contains("toe2")),
+            !(kind.contains("heel2") || kind.contains("toe2")),
             "a swing-foot touchdown before arming: {e:?}"
         );
     }
