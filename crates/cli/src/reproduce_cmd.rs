@@ -6,7 +6,7 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use biped_model::{Leg, Point, Walker};
+use biped_model::{Leg, Point, RowId, Walker};
 use clap::Args;
 use contact_phases::PaperLabel;
 use contact_phases::{Sample, Simulator, WalkerConfig};
@@ -582,7 +582,7 @@ fn foot_figures(runs: &[GaitRun], branches: &[Branch], out: &Path) -> Result<(),
                         s.t - t_hs,
                         s.forces
                             .iter()
-                            .find(|(n, _)| n == "heel1.normal")
+                            .find(|(n, _)| *n == RowId::Normal(Point::Heel(Leg::One)))
                             .map_or(0.0, |f| f.1),
                     )
                 })

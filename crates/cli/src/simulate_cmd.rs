@@ -4,6 +4,7 @@ use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
+use biped_model::{Leg, Point, RowId};
 use clap::Args;
 use contact_phases::{Sample, Simulator, StepRecord, WalkerConfig};
 use serde_json::{json, Value};
@@ -250,19 +251,19 @@ fn table_row(s: &StepRecord) -> String {
 }
 
 /// Force rows written to trajectory.csv (0 while a row is not active).
-const FORCE_ROWS: [&str; 12] = [
-    "heel1.normal",
-    "heel1.tangential",
-    "toe1.normal",
-    "toe1.tangential",
-    "heel2.normal",
-    "heel2.tangential",
-    "toe2.normal",
-    "toe2.tangential",
-    "foot1.normal",
-    "foot1.tangential",
-    "foot2.normal",
-    "foot2.tangential",
+const FORCE_ROWS: [RowId; 12] = [
+    RowId::Normal(Point::Heel(Leg::One)),
+    RowId::Tangential(Point::Heel(Leg::One)),
+    RowId::Normal(Point::Toe(Leg::One)),
+    RowId::Tangential(Point::Toe(Leg::One)),
+    RowId::Normal(Point::Heel(Leg::Two)),
+    RowId::Tangential(Point::Heel(Leg::Two)),
+    RowId::Normal(Point::Toe(Leg::Two)),
+    RowId::Tangential(Point::Toe(Leg::Two)),
+    RowId::Normal(Point::Foot(Leg::One)),
+    RowId::Tangential(Point::Foot(Leg::One)),
+    RowId::Normal(Point::Foot(Leg::Two)),
+    RowId::Tangential(Point::Foot(Leg::Two)),
 ];
 
 fn csv_err(path: &Path) -> impl Fn(csv::Error) -> UserError + '_ {
@@ -367,7 +368,7 @@ fn sample_row(s: &Sample) -> Vec<String> {
         let v = s
             .forces
             .iter()
-            .find(|(n, _)| n == name)
+            .find(|(n, _)| *n == name)
             .map_or(0.0, |(_, v)| *v);
         row.push(format!("{v}"));
     }

@@ -1,6 +1,7 @@
 //! Step records: the phase sequence, events with their impulses, per-step metrics (MODEL.md 7),
 //! the energy ledger, failures and the gait classification.
 
+use biped_model::RowId;
 use serde::Serialize;
 
 use crate::event::EventKind;
@@ -37,8 +38,9 @@ pub struct EventRecord {
     pub kind: EventKind,
     /// The impact label (`C`, `F`, `G`, `K`, `L`, `M` or descriptive) for impacts.
     pub label: Option<PhaseLabel>,
-    /// Impulses of the impact, N s (N m s for joint rows), by row name.
-    pub impulses: Vec<(String, f64)>,
+    /// Impulses of the impact, N s (N m s for joint rows), by constraint row (shown by its
+    /// name, `heel2.normal`).
+    pub impulses: Vec<(RowId, f64)>,
     /// Points released by the impulse rule or the force check right after this event.
     pub released: Vec<String>,
     /// Change of kinetic energy at the impact, J (<= 0).
@@ -278,8 +280,9 @@ pub struct Sample {
     pub qd: Vec<f64>,
     /// Phase label.
     pub label: PhaseLabel,
-    /// Contact forces by row name, N.
-    pub forces: Vec<(String, f64)>,
+    /// Contact forces (N) and joint reactions (N m) by constraint row (shown by its name,
+    /// `heel1.normal`).
+    pub forces: Vec<(RowId, f64)>,
 }
 
 #[cfg(test)]

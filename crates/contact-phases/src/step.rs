@@ -315,11 +315,7 @@ impl<'a> StepRun<'a> {
         self.book_resets(&resets);
         self.record_violation(out.violation);
         self.push_impact(label);
-        let impulses: Vec<(String, f64)> = out
-            .impulses
-            .iter()
-            .map(|(r, v)| (r.to_string(), *v))
-            .collect();
+        let impulses = out.impulses;
         if hit.foot_strike {
             self.events.push(EventRecord {
                 t: self.rel_t(),
@@ -384,11 +380,7 @@ impl<'a> StepRun<'a> {
             t: self.rel_t(),
             kind: EventKind::KneeLock,
             label: Some(PaperLabel::C.into()),
-            impulses: out
-                .impulses
-                .iter()
-                .map(|(r, v)| (r.to_string(), *v))
-                .collect(),
+            impulses: out.impulses,
             released,
             energy_change: ke_after - ke_before,
         });
@@ -463,9 +455,9 @@ impl<'a> StepRun<'a> {
                 .is_ok()
                 {
                     forces = set
-                        .row_names()
+                        .row_ids()
                         .iter()
-                        .cloned()
+                        .copied()
                         .zip(self.ws.multipliers().iter().copied())
                         .collect();
                 }

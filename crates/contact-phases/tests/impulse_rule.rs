@@ -5,7 +5,7 @@
 //! tensile, so the simulator must release that heel, leave the trailing foot on its toe, and
 //! no remaining impulse may be negative.
 
-use biped_model::{Constraint, ConstraintSet, Leg, Point};
+use biped_model::{Constraint, ConstraintSet, Leg, Point, RowId};
 use contact_phases::section::solve_velocities;
 use contact_phases::PaperLabel;
 use contact_phases::{
@@ -112,9 +112,9 @@ fn tensile_trailing_heel_impulse_releases_the_heel() {
     assert!(strike
         .impulses
         .iter()
-        .all(|(n, v)| n != "heel1.normal" || *v >= 0.0));
+        .all(|(n, v)| *n != RowId::Normal(Point::Heel(Leg::One)) || *v >= 0.0));
     for (name, v) in &strike.impulses {
-        if name.ends_with(".normal") {
+        if matches!(name, RowId::Normal(_)) {
             assert!(*v >= -1e-9, "{name} = {v}");
         }
     }
