@@ -468,18 +468,14 @@ impl WalkerConfig {
 
     /// Parse TOML and validate.
     pub fn from_toml_str(text: &str) -> Result<Self, PhaseError> {
-        let c: WalkerConfig = toml::from_str(text).map_err(|e| PhaseError::Toml {
-            message: e.to_string(),
-        })?;
+        let c: WalkerConfig = toml::from_str(text)?;
         c.validate()?;
         Ok(c)
     }
 
     /// Serialize to TOML.
     pub fn to_toml_string(&self) -> Result<String, PhaseError> {
-        toml::to_string(self).map_err(|e| PhaseError::Toml {
-            message: e.to_string(),
-        })
+        Ok(toml::to_string(self)?)
     }
 
     /// Check every part.

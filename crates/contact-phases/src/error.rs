@@ -19,12 +19,13 @@ pub enum PhaseError {
         /// Why.
         reason: String,
     },
-    /// The TOML text could not be parsed (syntax, type or unknown field).
-    #[error("{message}")]
-    Toml {
-        /// The parser's message, naming line and field.
-        message: String,
-    },
+    /// The TOML text could not be parsed (syntax, type or unknown field); the parser's
+    /// message names line and field.
+    #[error(transparent)]
+    TomlRead(#[from] toml::de::Error),
+    /// The configuration could not be written as TOML.
+    #[error(transparent)]
+    TomlWrite(#[from] toml::ser::Error),
     /// No preset of this name.
     #[error("unknown preset `{name}` (known: {known})")]
     UnknownPreset {
@@ -39,6 +40,18 @@ pub enum PhaseError {
         /// Why.
         reason: String,
     },
+}
+
+/// The error behind a `numerical` failure of a step ([`crate::Failure::source`]): the
+/// mechanics' or the integrator's, kept whole.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum StepError {
+    /// From the mechanics (a singular constraint set, the impulse rule not settling, ...).
+    #[error(transparent)]
+    Model(#[from] biped_model::ModelError),
+    /// From the integrator (a step size too small, a non-finite state, ...).
+    #[error(transparent)]
+    Integrator(#[from] integrators::Error),
 }
 
 impl PhaseError {

@@ -4,6 +4,7 @@
 use biped_model::RowId;
 use serde::Serialize;
 
+use crate::error::StepError;
 use crate::event::EventKind;
 use crate::label::PhaseLabel;
 
@@ -121,8 +122,12 @@ pub struct Failure {
     pub kind: FailureKind,
     /// Time since the start of the step, s.
     pub t: f64,
-    /// What exactly.
+    /// What exactly (for a `numerical` failure with a source, the source's message).
     pub detail: String,
+    /// The error behind a `numerical` failure, if there was one (not serialized: `detail`
+    /// carries its text).
+    #[serde(skip)]
+    pub source: Option<StepError>,
 }
 
 /// Contact chatter of one step: contacts made and lost (or lost and made again) within the

@@ -14,6 +14,7 @@ use biped_model::{FeetKind, Leg, ModelError, Point, Stabilization, Workspace};
 use integrators::{Advance, Observer, Solver, SolverOptions, Stepper};
 
 use crate::config::SectionEvent;
+use crate::error::StepError;
 use crate::event::EventKind;
 use crate::hybrid::{AnkleMode, FootPoint, KneeState};
 use crate::impact::{
@@ -155,6 +156,20 @@ impl<'a> StepRun<'a> {
                 kind,
                 t: self.st.t - self.t0,
                 detail: detail.into(),
+                source: None,
+            });
+        }
+    }
+
+    /// A `numerical` failure from `error`, which it keeps as its source.
+    fn fail_on(&mut self, error: impl Into<StepError>) {
+        if self.failure.is_none() {
+            let error = error.into();
+            self.failure = Some(Failure {
+                kind: FailureKind::Numerical,
+                t: self.st.t - self.t0,
+                detail: error.to_string(),
+                source: Some(error),
             });
         }
     }
@@ -494,7 +509,7 @@ impl<'a> StepRun<'a> {
             match Solver::new(&opts) {
                 Ok(s) => *solver = Some(s),
                 Err(e) => {
-                    self.fail(FailureKind::Numerical, e.to_string());
+                    self.fail_on(e);
                     return None;
                 }
             }
@@ -524,7 +539,7 @@ impl<'a> StepRun<'a> {
             }
             Ok(_) => {}
             Err(e) => {
-                self.fail(FailureKind::Numerical, e.to_string());
+                self.fail_on(e);
                 return None;
             }
         }
@@ -546,7 +561,7 @@ impl<'a> StepRun<'a> {
             let mut sys = match PhaseSystem::new(&sim.walker, &self.st.hybrid, hip, &phase_opts) {
                 Ok(s) => s,
                 Err(e) => {
-                    self.fail(FailureKind::Numerical, e.to_string());
+                    self.fail_on(e);
                     return None;
                 }
             };
@@ -556,10 +571,10 @@ impl<'a> StepRun<'a> {
             y.extend_from_slice(&self.m.w);
             let before = solver.stats().rhs_evals;
             if let Err(e) = solver.reset(&mut sys, self.st.t, &y) {
-                let detail = sys
+                let source = sys
                     .take_error()
-                    .map_or_else(|| e.to_string(), |m| m.to_string());
-                self.fail(FailureKind::Numerical, detail);
+                    .map_or_else(|| StepError::from(e), StepError::from);
+                self.fail_on(source);
                 return None;
             }
             let mut watch = Watch {
@@ -583,11 +598,11 @@ impl<'a> StepRun<'a> {
                     return None;
                 }
                 Err(e) => {
-                    let detail = sys
+                    let source = sys
                         .take_error()
-                        .map_or_else(|| e.to_string(), |m| m.to_string());
+                        .map_or_else(|| StepError::from(e), StepError::from);
                     self.st.t = solver.t();
-                    self.fail(FailureKind::Numerical, detail);
+                    self.fail_on(source);
                     return None;
                 }
             };
@@ -617,7 +632,7 @@ impl<'a> StepRun<'a> {
                 return None;
             }
             if let Err(err) = self.project() {
-                self.fail(FailureKind::Numerical, err.to_string());
+                self.fail_on(err);
                 return None;
             }
             self.m.observe(&mut sys, &y_end, sim.tol_force);
@@ -625,7 +640,7 @@ impl<'a> StepRun<'a> {
             let ended = match self.handle(kind) {
                 Ok(ended) => ended,
                 Err(err) => {
-                    self.fail(FailureKind::Numerical, err.to_string());
+                    self.fail_on(err);
                     return None;
                 }
             };
