@@ -23,7 +23,11 @@ fn print_events(step: &StepRecord) {
             e.t,
             e.kind,
             impulses.join(", "),
-            e.released.join(", ")
+            e.released
+                .iter()
+                .map(|u| u.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
         );
     }
 }

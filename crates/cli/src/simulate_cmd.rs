@@ -318,6 +318,7 @@ impl Outputs {
         }
         let path = &self.events_path;
         for e in &s.events {
+            let released: Vec<String> = e.released.iter().map(|u| u.to_string()).collect();
             let mut imp = String::new();
             for (n, v) in &e.impulses {
                 let _ = write!(imp, "{}{n}={v:e}", if imp.is_empty() { "" } else { ";" });
@@ -328,7 +329,7 @@ impl Outputs {
                     format!("{}", s.t_start + e.t),
                     e.kind.to_string(),
                     e.label.map(|l| l.to_string()).unwrap_or_default(),
-                    e.released.join(";"),
+                    released.join(";"),
                     format!("{:e}", e.energy_change),
                     imp,
                 ])

@@ -53,6 +53,12 @@ impl std::fmt::Display for Unilateral {
     }
 }
 
+impl serde::Serialize for Unilateral {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}
+
 /// How the post-impact contact set is found.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum PostImpactSet {

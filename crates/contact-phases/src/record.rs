@@ -6,6 +6,7 @@ use serde::Serialize;
 
 use crate::error::StepError;
 use crate::event::EventKind;
+use crate::impact::Unilateral;
 use crate::label::PhaseLabel;
 
 /// One entry of a step's label sequence: a continuous phase (with a duration) or an impact
@@ -42,8 +43,9 @@ pub struct EventRecord {
     /// Impulses of the impact, N s (N m s for joint rows), by constraint row (shown by its
     /// name, `heel2.normal`).
     pub impulses: Vec<(RowId, f64)>,
-    /// Points released by the impulse rule or the force check right after this event.
-    pub released: Vec<String>,
+    /// Constraints released by the impulse rule or the force check right after this event
+    /// (shown `heel1`, `knee2`).
+    pub released: Vec<Unilateral>,
     /// Change of kinetic energy at the impact, J (<= 0).
     pub energy_change: f64,
 }

@@ -113,7 +113,7 @@ fn point_name(leg: Leg, pt: FootPoint) -> String {
     pt.point(leg).name()
 }
 
-fn event(t: f64, kind: EventKind, released: Vec<String>) -> EventRecord {
+fn event(t: f64, kind: EventKind, released: Vec<Unilateral>) -> EventRecord {
     EventRecord {
         t,
         kind,
@@ -243,8 +243,8 @@ impl<'a> StepRun<'a> {
     }
 
     /// The paper's force check at the current state ([`settle_into`]), booked; returns the
-    /// names of the constraints released.
-    fn settle(&mut self) -> Result<Vec<String>, ModelError> {
+    /// constraints released.
+    fn settle(&mut self) -> Result<Vec<Unilateral>, ModelError> {
         let sim = self.sim;
         let mut out = std::mem::take(&mut self.settled);
         let res = settle_into(
@@ -262,7 +262,7 @@ impl<'a> StepRun<'a> {
                 if let Some(v) = out.violation {
                     self.record_violation(v);
                 }
-                Ok(out.released.iter().map(|u| u.to_string()).collect())
+                Ok(out.released.clone())
             }
             Err(e) => Err(e),
         };
@@ -323,7 +323,7 @@ impl<'a> StepRun<'a> {
         let ke_after = w.kinetic_energy(&self.st.q, &self.st.qd)?;
         let ke_before = hit.kinetic_before;
         self.m.impacts += ke_after - ke_before;
-        let mut released: Vec<String> = out.released.iter().map(|u| u.to_string()).collect();
+        let mut released = out.released.clone();
         self.log_released(&out.released);
         let mut resets = Vec::new();
         apply_released(w, &mut self.st, &pre, &out.released, true, &mut resets);
@@ -380,7 +380,7 @@ impl<'a> StepRun<'a> {
         let ke_after = w.kinetic_energy(&self.st.q, &self.st.qd)?;
         let ke_before = lock.kinetic_before;
         self.m.impacts += ke_after - ke_before;
-        let mut released: Vec<String> = out.released.iter().map(|u| u.to_string()).collect();
+        let mut released = out.released.clone();
         self.log_released(&out.released);
         let mut resets = Vec::new();
         apply_released(w, &mut self.st, &pre, &out.released, false, &mut resets);
@@ -660,7 +660,7 @@ impl<'a> StepRun<'a> {
         match kind {
             GuardKind::Release { leg, point, .. } => {
                 self.apply_release(Unilateral::Contact(leg, point));
-                let mut released = vec![point_name(leg, point)];
+                let mut released = vec![Unilateral::Contact(leg, point)];
                 released.extend(self.settle()?);
                 let kind = EventKind::Release(point.point(leg));
                 self.events.push(event(self.rel_t(), kind, released));
@@ -668,7 +668,7 @@ impl<'a> StepRun<'a> {
             }
             GuardKind::KneeRelease { .. } => {
                 self.apply_release(Unilateral::Knee);
-                let mut released = vec!["knee2".to_string()];
+                let mut released = vec![Unilateral::Knee];
                 released.extend(self.settle()?);
                 self.events
                     .push(event(self.rel_t(), EventKind::KneeRelease, released));

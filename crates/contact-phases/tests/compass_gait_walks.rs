@@ -5,7 +5,8 @@
 //! (touchdown rule `emerge`), an inelastic impact that releases the trailing foot (its impulse
 //! would pull), and the leg swap.
 
-use contact_phases::{ContactKind, Simulator, WalkerConfig};
+use biped_model::Leg;
+use contact_phases::{ContactKind, FootPoint, Simulator, Unilateral, WalkerConfig};
 
 #[test]
 fn walks_fifty_steps_and_settles() {
@@ -28,7 +29,10 @@ fn walks_fifty_steps_and_settles() {
         );
         // The trailing foot leaves the ground at the impact (impulse rule).
         let strike = s.events.last().unwrap();
-        assert_eq!(strike.released, vec!["foot1".to_string()]);
+        assert_eq!(
+            strike.released,
+            vec![Unilateral::Contact(Leg::One, FootPoint::Point)]
+        );
     }
     let t: Vec<f64> = run.steps.iter().map(|s| s.step_time).collect();
     let d = (t[49] - t[48]).abs();

@@ -23,10 +23,10 @@
 //! arrives with the foot at 0.66 rad and releases the toe: `I L` followed by B, not A.
 
 use biped_model::{ConstraintSet, Leg, Point, Walker, Workspace};
-use contact_phases::PaperLabel;
 use contact_phases::{
     AnkleMode, FootContact, HybridState, KneeState, SectionEvent, Simulator, WalkerConfig,
 };
+use contact_phases::{FootPoint, PaperLabel, Unilateral};
 
 const TOE: f64 = 0.15;
 const HEEL: f64 = 0.10;
@@ -221,7 +221,11 @@ fn a_late_toe_off_is_released_by_the_foot_strike() {
     assert_eq!(rec.sequence, "I L");
     let l = rec.events.last().unwrap();
     assert_eq!(l.label, Some(PaperLabel::L.into()));
-    assert_eq!(l.released, vec!["toe1".to_string()], "{l:?}");
+    assert_eq!(
+        l.released,
+        vec![Unilateral::Contact(Leg::One, FootPoint::Toe)],
+        "{l:?}"
+    );
     let next = next.unwrap();
     // after the swap the released foot is leg 2, in the air
     assert_eq!(next.hybrid.contact[1], FootContact::Air);

@@ -36,7 +36,10 @@ fn a_rigid_arriving_ankle_releases_the_flat_trailing_heel() {
         .find(|e| e.label == Some(PaperLabel::F.into()))
         .expect("a heel-strike F");
     println!("F: {:?} released {:?}", f.impulses, f.released);
-    assert!(f.released.iter().any(|r| r.contains("heel1")), "{f:?}");
+    assert!(
+        f.released.iter().any(|r| r.to_string().contains("heel1")),
+        "{f:?}"
+    );
 }
 
 #[test]

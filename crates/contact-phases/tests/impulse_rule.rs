@@ -7,10 +7,10 @@
 
 use biped_model::{Constraint, ConstraintSet, Leg, Point, RowId};
 use contact_phases::section::solve_velocities;
-use contact_phases::PaperLabel;
 use contact_phases::{
     AnkleMode, FootContact, FullState, HybridState, KneeState, Simulator, WalkerConfig,
 };
+use contact_phases::{FootPoint, PaperLabel, Unilateral};
 
 /// theta2 such that the leading heel (foot locked perpendicular to the shank) is at `y`.
 fn theta2_for_heel_height(th1: f64, y: f64, heel: f64) -> f64 {
@@ -108,7 +108,12 @@ fn tensile_trailing_heel_impulse_releases_the_heel() {
         .find(|e| e.kind == "touchdown heel2")
         .expect("the leading heel strikes");
     assert_eq!(strike.label, Some(PaperLabel::F.into()));
-    assert!(strike.released.contains(&"heel1".to_string()), "{strike:?}");
+    assert!(
+        strike
+            .released
+            .contains(&Unilateral::Contact(Leg::One, FootPoint::Heel)),
+        "{strike:?}"
+    );
     assert!(strike
         .impulses
         .iter()
