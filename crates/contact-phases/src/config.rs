@@ -4,7 +4,7 @@
 use biped_model::{FeetKind, WalkerParams};
 use serde::{Deserialize, Serialize};
 
-use crate::error::PhaseError;
+use crate::error::{PhaseError, StartError};
 use crate::hybrid::ContactKind;
 
 /// Piecewise-constant hip torque (paper section 3.4, MODEL.md 4): one value per phase label,
@@ -506,13 +506,10 @@ impl WalkerConfig {
             _ => false,
         };
         if !ok {
-            return Err(PhaseError::InvalidStart {
-                reason: format!(
-                    "start.trailing = {} is not a trailing contact at the section of this walker \
-                     (air, or toe/flat with flat feet)",
-                    self.start.trailing.name()
-                ),
-            });
+            return Err(StartError::NotATrailingContact {
+                trailing: self.start.trailing,
+            }
+            .into());
         }
         if let Some((i, v)) = self
             .start
@@ -521,15 +518,19 @@ impl WalkerConfig {
             .enumerate()
             .find(|(_, v)| !v.is_finite())
         {
-            return Err(PhaseError::InvalidStart {
-                reason: format!("start.z[{i}] = {v} is not finite"),
-            });
+            return Err(StartError::StartNotFinite {
+                index: i,
+                value: *v,
+            }
+            .into());
         }
         let max = crate::section::MAX_STATE_VALUE;
         if let Some((i, v)) = self.start.z.iter().enumerate().find(|(_, v)| v.abs() > max) {
-            return Err(PhaseError::InvalidStart {
-                reason: format!("start.z[{i}] = {v}: over {max:e} in magnitude"),
-            });
+            return Err(StartError::StartTooLarge {
+                index: i,
+                value: *v,
+            }
+            .into());
         }
         Ok(())
     }

@@ -23,7 +23,7 @@
 use biped_model::{Constraint, ConstraintSet, Leg, Point, Walker, Workspace};
 use nalgebra::{DMatrix, DVector};
 
-use crate::error::PhaseError;
+use crate::error::{PhaseError, StartError};
 use crate::hybrid::{AnkleMode, FootContact, HybridState, KneeState};
 use crate::section::{solve_velocities, FullState};
 
@@ -110,9 +110,7 @@ fn position_rows(walker: &Walker, h: &HybridState) -> Result<ConstraintSet, Phas
         }
     }
     if reference.is_none() {
-        return Err(PhaseError::InvalidStart {
-            reason: "a section needs a foot on the ground".into(),
-        });
+        return Err(StartError::NoFootOnGround.into());
     }
     Ok(ConstraintSet::new(walker, &list)?)
 }
@@ -218,17 +216,15 @@ pub fn general_state(
     q_ref: &[f64],
 ) -> Result<FullState, PhaseError> {
     let n = walker.dof();
-    let bad = |reason: String| PhaseError::InvalidStart { reason };
+    let bad = |reason: StartError| PhaseError::InvalidStart { reason };
     if z.len() != like.z.len() || q_ref.len() != n {
-        return Err(bad(format!(
-            "z has {} values, the section {} ({})",
-            z.len(),
-            like.z.len(),
-            like.names.join(", ")
-        )));
+        return Err(bad(StartError::GeneralSectionLength {
+            got: z.len(),
+            names: like.names.clone(),
+        }));
     }
     if z.iter().any(|v| !v.is_finite()) {
-        return Err(bad("z holds a non-finite value".into()));
+        return Err(bad(StartError::NonFiniteSection { value: None }));
     }
     let np = like.positions.len();
     let nv = like.velocities.len();
@@ -263,9 +259,7 @@ pub fn general_state(
         let a = jacobian(walker, &pos, &q)?;
         let (rows, _) = pivots(&a, &preference(walker));
         if rows.len() != dep.len() {
-            return Err(bad(
-                "the section's position rows do not fix the dependent coordinates".into(),
-            ));
+            return Err(bad(StartError::PositionRowsUnderdetermined));
         }
         let mut j = DMatrix::zeros(rows.len(), dep.len());
         let mut b = DVector::zeros(rows.len());
@@ -278,15 +272,13 @@ pub fn general_state(
         let dx = j
             .lu()
             .solve(&b)
-            .ok_or_else(|| bad("singular section rows".into()))?;
+            .ok_or_else(|| bad(StartError::SingularPositionRows))?;
         for (ci, &c) in dep.iter().enumerate() {
             q[c] += dx[ci];
         }
     }
     if !converged {
-        return Err(bad(
-            "no configuration at this z satisfies the contacts".into()
-        ));
+        return Err(bad(StartError::NoConfiguration));
     }
     for leg in [Leg::One, Leg::Two] {
         let i = leg.index();

@@ -48,7 +48,7 @@ pub use config::{
     Arming, ArrivalAnkle, HipSchedule, Method, SectionEvent, SimOptions, Start, TouchdownRule,
     WalkerConfig, MAX_TOL, MIN_TOL, PAPER_STIFFNESS, PRESETS,
 };
-pub use error::{PhaseError, StepError};
+pub use error::{PhaseError, StartError, StepError};
 pub use event::{EventKind, EventKindError};
 pub use gsection::{general_section, general_state, GeneralSection};
 pub use hybrid::{AnkleMode, ContactKind, FootContact, FootPoint, HybridState, KneeState};

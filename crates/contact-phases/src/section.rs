@@ -22,7 +22,7 @@
 use biped_model::{FeetKind, Leg, Point, Walker};
 use nalgebra::{DMatrix, DVector};
 
-use crate::error::PhaseError;
+use crate::error::{PhaseError, StartError};
 use crate::hybrid::{AnkleMode, ContactKind, FootContact, HybridState, KneeState};
 
 /// A full hybrid state: time, coordinates, velocities and the discrete part.
@@ -49,7 +49,7 @@ pub fn section_names(trailing: ContactKind, memory: bool) -> Vec<&'static str> {
     }
 }
 
-fn bad(reason: String) -> PhaseError {
+fn bad(reason: StartError) -> PhaseError {
     PhaseError::InvalidStart { reason }
 }
 
@@ -70,30 +70,27 @@ pub fn state_from_section(
     let memory = trailing == ContactKind::Flat && z.len() == 3;
     let names = section_names(trailing, memory);
     if z.len() != names.len() {
-        return Err(bad(format!(
-            "z has {} values; with a trailing foot `{}` it needs {} ({})",
-            z.len(),
-            trailing.name(),
-            names.len(),
-            names.join(", ")
-        )));
+        return Err(bad(StartError::SectionLength {
+            got: z.len(),
+            trailing,
+            names,
+        }));
     }
     if let Some(v) = z.iter().find(|v| !v.is_finite()) {
-        return Err(bad(format!("z holds a non-finite value {v}")));
+        return Err(bad(StartError::NonFiniteSection { value: Some(*v) }));
     }
     if let Some((i, v)) = z
         .iter()
         .enumerate()
         .find(|(_, v)| v.abs() > MAX_STATE_VALUE)
     {
-        return Err(bad(format!(
-            "z[{i}] = {v}: over {MAX_STATE_VALUE:e} in magnitude (rad, rad/s), no walker's state"
-        )));
+        return Err(bad(StartError::SectionTooLarge {
+            index: i,
+            value: *v,
+        }));
     }
     if !flat_feet && trailing != ContactKind::Air {
-        return Err(bad(
-            "point feet have only an `air` trailing foot at the section".into(),
-        ));
+        return Err(bad(StartError::PointFeetTrailing));
     }
     let l = p.leg_length;
     let th1 = z[0];
@@ -126,9 +123,7 @@ pub fn state_from_section(
                 let ya = l * (th1.cos() - th2.cos());
                 let s = -ya / p.foot.toe;
                 if s.abs() > 1.0 {
-                    return Err(bad(format!(
-                        "the trailing toe cannot reach the ground: the ankle is {ya:.4} m high"
-                    )));
+                    return Err(bad(StartError::ToeCannotReach { ankle_height: ya }));
                 }
                 s.asin()
             }
@@ -210,11 +205,10 @@ pub fn solve_velocities(
         .filter(|i| !independent.iter().any(|(j, _)| j == i))
         .collect();
     if dep.len() != m {
-        return Err(bad(format!(
-            "{} dependent velocities but {} constraint rows",
-            dep.len(),
-            m
-        )));
+        return Err(bad(StartError::VelocityCount {
+            dependent: dep.len(),
+            rows: m,
+        }));
     }
     let mut ws = biped_model::Workspace::new();
     let zero = vec![0.0; n];
@@ -231,7 +225,7 @@ pub fn solve_velocities(
     let x = a
         .lu()
         .solve(&b)
-        .ok_or_else(|| bad("the section's constraint rows are singular here".into()))?;
+        .ok_or_else(|| bad(StartError::SingularVelocityRows))?;
     let mut qd = vec![0.0; n];
     for &(j, v) in independent {
         qd[j] = v;

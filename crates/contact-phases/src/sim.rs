@@ -16,7 +16,7 @@ use biped_model::{Leg, Point, Walker};
 use integrators::Solver;
 
 use crate::config::{SectionEvent, TouchdownRule, WalkerConfig};
-use crate::error::PhaseError;
+use crate::error::{PhaseError, StartError};
 use crate::hybrid::{ContactKind, FootContact};
 use crate::phase_system::PhaseOptions;
 use crate::record::{Sample, StepRecord};
@@ -273,23 +273,18 @@ impl Simulator {
     fn check_state(&self, s: &FullState) -> Result<(), PhaseError> {
         let n = self.walker.dof();
         if s.q.len() != n || s.qd.len() != n {
-            return Err(PhaseError::InvalidStart {
-                reason: format!(
-                    "q and qdot need {n} values, got {} and {}",
-                    s.q.len(),
-                    s.qd.len()
-                ),
-            });
+            return Err(StartError::StateLength {
+                n,
+                q: s.q.len(),
+                qd: s.qd.len(),
+            }
+            .into());
         }
         if !(s.t.is_finite() && s.q.iter().chain(&s.qd).all(|v| v.is_finite())) {
-            return Err(PhaseError::InvalidStart {
-                reason: "the state holds a non-finite value".into(),
-            });
+            return Err(StartError::NonFiniteState.into());
         }
         if let Some(v) = s.qd.iter().find(|v| v.abs() > MAX_STATE_VALUE) {
-            return Err(PhaseError::InvalidStart {
-                reason: format!("a velocity of {v}: over {MAX_STATE_VALUE:e} in magnitude"),
-            });
+            return Err(StartError::VelocityTooLarge { value: *v }.into());
         }
         s.hybrid.constraints(&self.walker)?;
         Ok(())

@@ -13,7 +13,7 @@
 
 use contact_phases::{
     classify, general_section, general_state, FullState, GeneralSection, PhaseEntry, PhaseError,
-    SectionEvent, Simulator, WalkerConfig,
+    SectionEvent, Simulator, StartError, WalkerConfig,
 };
 
 use crate::map::{check_section, MapFailure, MapStep, StepMap};
@@ -40,14 +40,8 @@ impl SectionMap {
         let sim = Simulator::new(config)?;
         let start = sim.start_state()?;
         let (records, reached) = sim.step_to(&start, event)?;
-        let reference = reached.ok_or_else(|| PhaseError::InvalidStart {
-            reason: format!(
-                "the start does not reach the section: {}",
-                records
-                    .last()
-                    .and_then(|r| r.failure.as_ref())
-                    .map_or("no such event".to_string(), |f| f.detail.clone())
-            ),
+        let reference = reached.ok_or_else(|| StartError::SectionNotReached {
+            failure: records.last().and_then(|r| r.failure.clone()).map(Box::new),
         })?;
         let like = general_section(sim.walker(), &reference)?;
         Ok(SectionMap {
