@@ -5,7 +5,6 @@ use std::fmt;
 use std::str::FromStr;
 
 use biped_model::{Leg, Point};
-use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 /// What happened at an event of a step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -119,18 +118,7 @@ impl FromStr for EventKind {
     }
 }
 
-impl Serialize for EventKind {
-    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        s.collect_str(self)
-    }
-}
-
-impl<'de> Deserialize<'de> for EventKind {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        let text = String::deserialize(d)?;
-        text.parse().map_err(serde::de::Error::custom)
-    }
-}
+serde_as_text!(EventKind);
 
 #[cfg(test)]
 mod tests {

@@ -30,7 +30,6 @@ use std::fmt;
 use std::str::FromStr;
 
 use biped_model::{Leg, Point};
-use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 use crate::hybrid::{ContactKind, KneeState};
 
@@ -255,18 +254,7 @@ impl FromStr for PhaseLabel {
     }
 }
 
-impl Serialize for PhaseLabel {
-    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        s.collect_str(self)
-    }
-}
-
-impl<'de> Deserialize<'de> for PhaseLabel {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        let text = String::deserialize(d)?;
-        text.parse().map_err(serde::de::Error::custom)
-    }
-}
+serde_as_text!(PhaseLabel);
 
 #[cfg(test)]
 mod tests {

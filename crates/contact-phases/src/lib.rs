@@ -29,6 +29,25 @@
 //! ```
 #![deny(missing_docs)]
 
+/// Serde for a type as its `Display` text, read back through its `FromStr` (labels and event
+/// kinds are written as `biped simulate` prints them).
+macro_rules! serde_as_text {
+    ($t:ty) => {
+        impl serde::Serialize for $t {
+            fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+                s.collect_str(self)
+            }
+        }
+
+        impl<'de> serde::Deserialize<'de> for $t {
+            fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+                let text = <String as serde::Deserialize>::deserialize(d)?;
+                text.parse().map_err(serde::de::Error::custom)
+            }
+        }
+    };
+}
+
 pub mod config;
 pub mod error;
 pub mod event;

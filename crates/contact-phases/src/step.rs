@@ -16,10 +16,10 @@ use integrators::{Advance, Observer, Solver, SolverOptions, Stepper};
 use crate::config::SectionEvent;
 use crate::error::StepError;
 use crate::event::EventKind;
-use crate::hybrid::{AnkleMode, FootPoint, KneeState};
+use crate::hybrid::{AnkleMode, FootPoint, HybridState, KneeState};
 use crate::impact::{
-    apply_released, knee_lock, release_unilateral, settle_into, touchdown, Settled, Touchdown,
-    TouchdownOptions, Unilateral,
+    apply_released, knee_lock, release_unilateral, settle_into, touchdown, ImpactOutcome, Settled,
+    Touchdown, TouchdownOptions, Unilateral,
 };
 use crate::label::{PaperLabel, PhaseLabel};
 use crate::metrics::{energies, StepEnd, StepMetrics};
@@ -315,34 +315,19 @@ impl<'a> StepRun<'a> {
             }
             Touchdown::Impact(hit) => hit,
         };
-        let out = hit.outcome;
         let label = hit.label;
-        self.st.qd = out.qd;
-        self.st.hybrid = out.hybrid;
-        self.log_contact(leg, pt, true);
-        let ke_after = w.kinetic_energy(&self.st.q, &self.st.qd)?;
-        let ke_before = hit.kinetic_before;
-        self.m.impacts += ke_after - ke_before;
-        let mut released = out.released.clone();
-        self.log_released(&out.released);
-        let mut resets = Vec::new();
-        apply_released(w, &mut self.st, &pre, &out.released, true, &mut resets);
-        self.book_resets(&resets);
-        self.record_violation(out.violation);
-        self.push_impact(label);
-        let impulses = out.impulses;
+        let kind = if hit.foot_strike {
+            EventKind::FootStrike(pt.point(leg))
+        } else {
+            EventKind::Touchdown(pt.point(leg))
+        };
+        let impact = (kind, label, hit.kinetic_before);
+        let mut rec = self.book_impact(&pre, hit.outcome, impact, Some((leg, pt)))?;
         if hit.foot_strike {
-            self.events.push(EventRecord {
-                t: self.rel_t(),
-                kind: EventKind::FootStrike(pt.point(leg)),
-                label: Some(label),
-                impulses,
-                released,
-                energy_change: ke_after - ke_before,
-            });
+            self.events.push(rec);
             return Ok(true);
         }
-        released.extend(self.settle()?);
+        rec.released.extend(self.settle()?);
         if self.stop_at == SectionEvent::HeelStrike
             && leg == Leg::Two
             && hit.from_air
@@ -350,16 +335,55 @@ impl<'a> StepRun<'a> {
         {
             self.stopped = Some(label);
         }
-        self.events.push(EventRecord {
-            t: self.rel_t(),
-            kind: EventKind::Touchdown(pt.point(leg)),
-            label: Some(label),
-            impulses,
-            released,
-            energy_change: ke_after - ke_before,
-        });
+        self.events.push(rec);
         self.relabel();
         Ok(false)
+    }
+
+    /// Book an impact's outcome at the current state: the post-impact velocities and contacts,
+    /// the contact made (`arriving`) and those released, the kinetic-energy change from
+    /// `kinetic_before`, the foot resets, the complementarity violation, and the impact's phase
+    /// entry `label`. Returns its event record of `kind` (`released` to be extended by the
+    /// force check that follows).
+    /// Only a touchdown (`arriving` given) switches a released flat heel's ankle to heel-off's
+    /// mode, as before the split (the knee lock never did).
+    fn book_impact(
+        &mut self,
+        pre: &HybridState,
+        out: ImpactOutcome,
+        (kind, label, kinetic_before): (EventKind, PhaseLabel, f64),
+        arriving: Option<(Leg, FootPoint)>,
+    ) -> Result<EventRecord, ModelError> {
+        let w = &self.sim.walker;
+        self.st.qd = out.qd;
+        self.st.hybrid = out.hybrid;
+        if let Some((leg, pt)) = arriving {
+            self.log_contact(leg, pt, true);
+        }
+        let ke_after = w.kinetic_energy(&self.st.q, &self.st.qd)?;
+        self.m.impacts += ke_after - kinetic_before;
+        self.log_released(&out.released);
+        let mut resets = Vec::new();
+        let heel_off_modes = arriving.is_some();
+        apply_released(
+            w,
+            &mut self.st,
+            pre,
+            &out.released,
+            heel_off_modes,
+            &mut resets,
+        );
+        self.book_resets(&resets);
+        self.record_violation(out.violation);
+        self.push_impact(label);
+        Ok(EventRecord {
+            t: self.rel_t(),
+            kind,
+            label: Some(label),
+            impulses: out.impulses,
+            released: out.released,
+            energy_change: ke_after - kinetic_before,
+        })
     }
 
     /// The knee-lock impact C ([`knee_lock`]), booked.
@@ -374,31 +398,17 @@ impl<'a> StepRun<'a> {
             sim.tol_impulse,
             &mut self.ws,
         )?;
-        let out = lock.outcome;
-        self.st.qd = out.qd;
-        self.st.hybrid = out.hybrid;
-        let ke_after = w.kinetic_energy(&self.st.q, &self.st.qd)?;
-        let ke_before = lock.kinetic_before;
-        self.m.impacts += ke_after - ke_before;
-        let mut released = out.released.clone();
-        self.log_released(&out.released);
-        let mut resets = Vec::new();
-        apply_released(w, &mut self.st, &pre, &out.released, false, &mut resets);
-        self.book_resets(&resets);
-        self.record_violation(out.violation);
-        self.push_impact(PaperLabel::C.into());
+        let impact = (
+            EventKind::KneeLock,
+            PaperLabel::C.into(),
+            lock.kinetic_before,
+        );
+        let mut rec = self.book_impact(&pre, lock.outcome, impact, None)?;
         if lock.arm {
             self.st.hybrid.armed = true;
         }
-        released.extend(self.settle()?);
-        self.events.push(EventRecord {
-            t: self.rel_t(),
-            kind: EventKind::KneeLock,
-            label: Some(PaperLabel::C.into()),
-            impulses: out.impulses,
-            released,
-            energy_change: ke_after - ke_before,
-        });
+        rec.released.extend(self.settle()?);
+        self.events.push(rec);
         self.relabel();
         if self.stop_at == SectionEvent::KneeLock {
             self.stopped = Some(PaperLabel::C.into());
