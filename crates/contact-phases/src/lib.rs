@@ -12,8 +12,20 @@
 //!   phase labels A..M ([`HybridState::label`]);
 //! - [`Simulator`]: [`Simulator::simulate`] and [`Simulator::step`], returning
 //!   [`StepRecord`]s with the label sequence, events and impulses, metrics, the energy
-//!   [`Ledger`], the [`GaitClass`] and the [`Failure`] if any;
+//!   [`Ledger`], the [`GaitClass`] and the [`Failure`] if any; [`Walk::next_step`] takes one
+//!   step at a time, its dense samples going to a [`SampleSink`] (`()` takes none);
 //! - [`section`]: the foot-strike Poincare section in minimal coordinates.
+//!
+//! The simulator is in parts, each callable alone (a solver that imposes a phase sequence
+//! calls the first two directly):
+//! - [`phase_system`]: [`PhaseSystem`], the ODE of one continuous phase (the KKT solve of
+//!   eq. 11) with its guards ([`GuardKind`]);
+//! - [`impact`]: [`resolve_impact`] (eq. 15 and the impulse rule, or an imposed post-impact
+//!   set: [`PostImpactSet`]), [`touchdown`], [`knee_lock`], the force check [`settle_into`]:
+//!   functions of explicit inputs that return outcomes and record nothing;
+//! - [`step`]: the step loop, which records those outcomes as events ([`EventKind`]), phase
+//!   entries ([`PhaseLabel`]) and impulses by constraint row ([`biped_model::RowId`]);
+//! - [`metrics`]: the step metrics and the energy ledger.
 //!
 //! ```
 //! use contact_phases::{Simulator, WalkerConfig};
