@@ -4,6 +4,7 @@ use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
+use biped_model::{Leg, Point, RowId};
 use clap::Args;
 use contact_phases::{Sample, Simulator, StepRecord, WalkerConfig};
 use serde_json::{json, Value};
@@ -250,19 +251,19 @@ fn table_row(s: &StepRecord) -> String {
 }
 
 /// Force rows written to trajectory.csv (0 while a row is not active).
-const FORCE_ROWS: [&str; 12] = [
-    "heel1.normal",
-    "heel1.tangential",
-    "toe1.normal",
-    "toe1.tangential",
-    "heel2.normal",
-    "heel2.tangential",
-    "toe2.normal",
-    "toe2.tangential",
-    "foot1.normal",
-    "foot1.tangential",
-    "foot2.normal",
-    "foot2.tangential",
+const FORCE_ROWS: [RowId; 12] = [
+    RowId::Normal(Point::Heel(Leg::One)),
+    RowId::Tangential(Point::Heel(Leg::One)),
+    RowId::Normal(Point::Toe(Leg::One)),
+    RowId::Tangential(Point::Toe(Leg::One)),
+    RowId::Normal(Point::Heel(Leg::Two)),
+    RowId::Tangential(Point::Heel(Leg::Two)),
+    RowId::Normal(Point::Toe(Leg::Two)),
+    RowId::Tangential(Point::Toe(Leg::Two)),
+    RowId::Normal(Point::Foot(Leg::One)),
+    RowId::Tangential(Point::Foot(Leg::One)),
+    RowId::Normal(Point::Foot(Leg::Two)),
+    RowId::Tangential(Point::Foot(Leg::Two)),
 ];
 
 fn csv_err(path: &Path) -> impl Fn(csv::Error) -> UserError + '_ {
@@ -317,6 +318,7 @@ impl Outputs {
         }
         let path = &self.events_path;
         for e in &s.events {
+            let released: Vec<String> = e.released.iter().map(|u| u.to_string()).collect();
             let mut imp = String::new();
             for (n, v) in &e.impulses {
                 let _ = write!(imp, "{}{n}={v:e}", if imp.is_empty() { "" } else { ";" });
@@ -325,9 +327,9 @@ impl Outputs {
                 .write_record([
                     s.index.to_string(),
                     format!("{}", s.t_start + e.t),
-                    e.kind.clone(),
+                    e.kind.to_string(),
                     e.label.map(|l| l.to_string()).unwrap_or_default(),
-                    e.released.join(";"),
+                    released.join(";"),
                     format!("{:e}", e.energy_change),
                     imp,
                 ])
@@ -367,7 +369,7 @@ fn sample_row(s: &Sample) -> Vec<String> {
         let v = s
             .forces
             .iter()
-            .find(|(n, _)| n == name)
+            .find(|(n, _)| *n == name)
             .map_or(0.0, |(_, v)| *v);
         row.push(format!("{v}"));
     }

@@ -5,12 +5,12 @@
 //! tensile, so the simulator must release that heel, leave the trailing foot on its toe, and
 //! no remaining impulse may be negative.
 
-use biped_model::{Constraint, ConstraintSet, Leg, Point};
+use biped_model::{Constraint, ConstraintSet, Leg, Point, RowId};
 use contact_phases::section::solve_velocities;
-use contact_phases::PaperLabel;
 use contact_phases::{
     AnkleMode, FootContact, FullState, HybridState, KneeState, Simulator, WalkerConfig,
 };
+use contact_phases::{FootPoint, PaperLabel, Unilateral};
 
 /// theta2 such that the leading heel (foot locked perpendicular to the shank) is at `y`.
 fn theta2_for_heel_height(th1: f64, y: f64, heel: f64) -> f64 {
@@ -108,13 +108,18 @@ fn tensile_trailing_heel_impulse_releases_the_heel() {
         .find(|e| e.kind == "touchdown heel2")
         .expect("the leading heel strikes");
     assert_eq!(strike.label, Some(PaperLabel::F.into()));
-    assert!(strike.released.contains(&"heel1".to_string()), "{strike:?}");
+    assert!(
+        strike
+            .released
+            .contains(&Unilateral::Contact(Leg::One, FootPoint::Heel)),
+        "{strike:?}"
+    );
     assert!(strike
         .impulses
         .iter()
-        .all(|(n, v)| n != "heel1.normal" || *v >= 0.0));
+        .all(|(n, v)| *n != RowId::Normal(Point::Heel(Leg::One)) || *v >= 0.0));
     for (name, v) in &strike.impulses {
-        if name.ends_with(".normal") {
+        if matches!(name, RowId::Normal(_)) {
             assert!(*v >= -1e-9, "{name} = {v}");
         }
     }
