@@ -5,7 +5,8 @@
 //! (touchdown rule `emerge`), an inelastic impact that releases the trailing foot (its impulse
 //! would pull), and the leg swap.
 
-use contact_phases::{ContactKind, Simulator, WalkerConfig};
+use biped_model::Leg;
+use contact_phases::{ContactKind, FootPoint, Simulator, Unilateral, WalkerConfig};
 
 #[test]
 fn walks_fifty_steps_and_settles() {
@@ -22,13 +23,16 @@ fn walks_fifty_steps_and_settles() {
         assert_eq!(
             s.events
                 .iter()
-                .filter(|e| e.kind.starts_with("foot-strike"))
+                .filter(|e| e.kind.to_string().starts_with("foot-strike"))
                 .count(),
             1
         );
         // The trailing foot leaves the ground at the impact (impulse rule).
         let strike = s.events.last().unwrap();
-        assert_eq!(strike.released, vec!["foot1".to_string()]);
+        assert_eq!(
+            strike.released,
+            vec![Unilateral::Contact(Leg::One, FootPoint::Point)]
+        );
     }
     let t: Vec<f64> = run.steps.iter().map(|s| s.step_time).collect();
     let d = (t[49] - t[48]).abs();
