@@ -505,6 +505,28 @@ pub fn apply_released(
     }
 }
 
+/// The leg swap at foot-strike (MODEL.md 6): leg 2 becomes the rigid stance leg, leg 1 the
+/// swing leg with its knee on the stop; feet and ankle modes go with their legs.
+pub fn swap_legs(walker: &Walker, state: &mut FullState) {
+    let c = *walker.coords();
+    for v in [&mut state.q, &mut state.qd] {
+        let (t1, t2) = (v[c.theta1], v[c.theta2]);
+        v[c.theta1] = t2;
+        v[c.theta2] = t1;
+        if let Some(i) = c.theta2s {
+            v[i] = t1;
+        }
+        if let (Some(a), Some(b)) = (c.theta1f, c.theta2f) {
+            v.swap(a, b);
+        }
+    }
+    let h = &mut state.hybrid;
+    h.contact.swap(0, 1);
+    h.ankle.swap(0, 1);
+    h.knee = KneeState::Stop;
+    h.armed = false;
+}
+
 /// The knee-lock impact C.
 #[derive(Debug, Clone, PartialEq)]
 pub struct KneeLockImpact {

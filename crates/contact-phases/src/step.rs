@@ -16,7 +16,7 @@ use integrators::{Advance, Observer, Solver, SolverOptions, Stepper};
 use crate::config::SectionEvent;
 use crate::error::StepError;
 use crate::event::EventKind;
-use crate::hybrid::{AnkleMode, FootPoint, KneeState};
+use crate::hybrid::{AnkleMode, FootPoint};
 use crate::impact::{
     apply_released, knee_lock, release_unilateral, settle_into, touchdown, Settled, Touchdown,
     TouchdownOptions, Unilateral,
@@ -406,26 +406,9 @@ impl<'a> StepRun<'a> {
         Ok(())
     }
 
-    /// The leg swap at foot-strike (MODEL.md 6): leg 2 becomes the rigid stance leg, leg 1 the
-    /// swing leg with its knee on the stop; feet and ankle modes go with their legs.
+    /// The leg swap at foot-strike ([`crate::impact::swap_legs`]).
     fn swap(&mut self) {
-        let c = *self.sim.walker.coords();
-        for v in [&mut self.st.q, &mut self.st.qd] {
-            let (t1, t2) = (v[c.theta1], v[c.theta2]);
-            v[c.theta1] = t2;
-            v[c.theta2] = t1;
-            if let Some(i) = c.theta2s {
-                v[i] = t1;
-            }
-            if let (Some(a), Some(b)) = (c.theta1f, c.theta2f) {
-                v.swap(a, b);
-            }
-        }
-        let h = &mut self.st.hybrid;
-        h.contact.swap(0, 1);
-        h.ankle.swap(0, 1);
-        h.knee = KneeState::Stop;
-        h.armed = false;
+        crate::impact::swap_legs(&self.sim.walker, &mut self.st);
     }
 
     fn project(&mut self) -> Result<(), ModelError> {

@@ -55,6 +55,7 @@ pub mod compass;
 pub mod continuation;
 pub mod floquet;
 pub mod grid;
+pub mod imposed;
 pub mod map;
 pub mod newton;
 pub mod params;

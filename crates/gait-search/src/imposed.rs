@@ -1,0 +1,550 @@
+//! The walker with its phase sequence imposed (issue 12, items 2 and 5): the [`Segments`] of a
+//! [`SequenceSpec`] for [`shooting::solve`](crate::shooting::solve), built from the engine's
+//! own pieces - the phase system of each segment ([`PhaseSystem`], eq. 11), the impact solve
+//! with the post-impact contact set imposed ([`resolve_impact`] with
+//! [`PostImpactSet::Imposed`], eq. 15), releases, foot resets and the leg swap as the free
+//! engine does them (MODEL.md 6).
+//!
+//! A segment's start state is `x = (q, qdot, m)`: the full coordinates and velocities, and,
+//! for flat feet, each ankle's heel-off memory `m = (delta_off_1, tau_off_1, delta_off_2,
+//! tau_off_2)` (MODEL.md 4 item 3; zero unless that ankle is in mode 3). Each shot first
+//! projects `x` onto the segment's constraints (the contacts anchored on the ground where
+//! `x` puts them), so the directions off them are contracted and the Newton matrix stays
+//! regular; then it flows for the segment's duration. Events of the free engine inside a
+//! segment are passed through, except the ankle's switch to mode 2, which is applied as the
+//! engine applies it. At the end the state is projected as the engine does after every event,
+//! and the guard of the segment's transition is returned, scaled: a contact force or the knee
+//! stop's reaction over `M g` (`M g l`), a height over `l`, the knee angle in rad.
+//!
+//! The discrete ankle modes at each segment start (mode 1, mode 2, heel-off, locked) are a
+//! plan derived by shooting the segments in order ([`ImposedWalker::derive_plan`]), like the
+//! contacts an imposed part of the orbit; [`solve_imposed`] re-derives it from the solution and
+//! solves again if it changed.
+
+use biped_model::{Leg, ModelError, Point, RowId, Walker, Workspace};
+use contact_phases::hybrid::{release, touch};
+use contact_phases::impact::{
+    apply_released, release_unilateral, resolve_impact, swap_legs, ImpactOptions, PostImpactSet,
+    Unilateral,
+};
+use contact_phases::phase_system::hip_torque;
+use contact_phases::sequence::{ImpactKind, Released, SequenceSpec, Transition};
+use contact_phases::{
+    AnkleMode, ArrivalAnkle, ContactKind, FootContact, FullState, GuardKind, HipSchedule,
+    KneeState, PaperLabel, PhaseSystem, Simulator,
+};
+use integrators::{Advance, Solver, SolverOptions, Stepper};
+
+use crate::shooting::{self, Orbit, Segments, Shooting, ShootingError, ShootingOptions};
+
+/// Why a shot of an imposed segment failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ImposedError {
+    /// The mechanics (a singular constraint set, a point the walker does not have, ...).
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// The integration.
+    #[error(transparent)]
+    Integrator(#[from] integrators::Error),
+    /// The integrator's step budget ran out inside segment `segment`.
+    #[error("segment {segment}: the integrator's step budget ran out")]
+    Interrupted {
+        /// The segment (0-based).
+        segment: usize,
+    },
+    /// The free engine's step used to build a guess did not follow the sequence.
+    #[error("the guess step did not follow the sequence: {reason}")]
+    Guess {
+        /// What differed.
+        reason: &'static str,
+    },
+}
+
+/// The seven-link walker (or any walker of the engine) with a phase sequence imposed.
+pub struct ImposedWalker {
+    sim: Simulator,
+    spec: SequenceSpec,
+    free: Vec<PaperLabel>,
+    plan: Vec<[AnkleMode; 2]>,
+}
+
+/// What a shot gives: the guard value, the state after the transition.
+struct ShotEnd {
+    guard: f64,
+    next: FullState,
+}
+
+impl ImposedWalker {
+    /// The walker of `sim` with the sequence `spec` imposed, and the hip torques of the labels
+    /// `free` as free parameters (in that order). The ankle plan starts with the section's
+    /// modes (the stance ankle in mode 1, the swing ankle locked) until
+    /// [`ImposedWalker::derive_plan`].
+    pub fn new(sim: Simulator, spec: SequenceSpec, free: Vec<PaperLabel>) -> Self {
+        let flat = sim.walker().coords().foot(Leg::One).is_some();
+        let start = if flat {
+            [AnkleMode::Loading, AnkleMode::Locked]
+        } else {
+            [AnkleMode::Locked; 2]
+        };
+        let plan = vec![start; spec.segments.len()];
+        ImposedWalker {
+            sim,
+            spec,
+            free,
+            plan,
+        }
+    }
+
+    /// The simulator.
+    pub fn simulator(&self) -> &Simulator {
+        &self.sim
+    }
+
+    /// The imposed sequence.
+    pub fn spec(&self) -> &SequenceSpec {
+        &self.spec
+    }
+
+    fn walker(&self) -> &Walker {
+        self.sim.walker()
+    }
+
+    fn flat(&self) -> bool {
+        self.walker().coords().foot(Leg::One).is_some()
+    }
+
+    /// The hip schedule with the free torques `p` set.
+    fn schedule(&self, p: &[f64]) -> HipSchedule {
+        let mut s = self.sim.config().hip_torque;
+        for (l, v) in self.free.iter().zip(p) {
+            match l {
+                PaperLabel::A => s.a = *v,
+                PaperLabel::B => s.b = *v,
+                PaperLabel::D => s.d = *v,
+                PaperLabel::E => s.e = *v,
+                PaperLabel::H => s.h = *v,
+                PaperLabel::I => s.i = *v,
+                PaperLabel::J => s.j = *v,
+                _ => {}
+            }
+        }
+        s
+    }
+
+    /// The start state of segment `i` from its coordinates `x`: the hybrid state of the
+    /// segment's shape, the contacts anchored on the ground under their points, the plan's
+    /// ankle modes with the heel-off memory of `x`.
+    fn state(&self, i: usize, x: &[f64]) -> Result<FullState, ModelError> {
+        let w = self.walker();
+        let n = w.dof();
+        let q = x[..n].to_vec();
+        let qd = x[n..2 * n].to_vec();
+        let shape = self.spec.segments[i].shape;
+        let mut h = shape.hybrid();
+        for leg in [Leg::One, Leg::Two] {
+            let at = |p: Point| w.position(p, &q).map(|v| [v[0], 0.0]);
+            h.contact[leg.index()] = match shape.contacts[leg.index()] {
+                ContactKind::Flat => FootContact::Flat {
+                    heel: at(Point::Heel(leg))?,
+                },
+                ContactKind::Heel => FootContact::Heel {
+                    at: at(Point::Heel(leg))?,
+                },
+                ContactKind::Toe => FootContact::Toe {
+                    at: at(Point::Toe(leg))?,
+                },
+                ContactKind::Point => FootContact::Point {
+                    at: at(Point::Foot(leg))?,
+                },
+                ContactKind::Air => FootContact::Air,
+            };
+            h.ankle[leg.index()] = match self.plan[i][leg.index()] {
+                AnkleMode::HeelOff { .. } if self.flat() => AnkleMode::HeelOff {
+                    delta_off: x[2 * n + 2 * leg.index()],
+                    tau_off: x[2 * n + 2 * leg.index() + 1],
+                },
+                m => m,
+            };
+        }
+        Ok(FullState {
+            t: 0.0,
+            q,
+            qd,
+            hybrid: h,
+        })
+    }
+
+    /// The coordinates `x` of a state.
+    fn coords(&self, s: &FullState, x: &mut [f64]) {
+        let n = self.walker().dof();
+        x[..n].copy_from_slice(&s.q);
+        x[n..2 * n].copy_from_slice(&s.qd);
+        if self.flat() {
+            for leg in [Leg::One, Leg::Two] {
+                let (d, t) = match s.hybrid.ankle[leg.index()] {
+                    AnkleMode::HeelOff { delta_off, tau_off } => (delta_off, tau_off),
+                    _ => (0.0, 0.0),
+                };
+                x[2 * n + 2 * leg.index()] = d;
+                x[2 * n + 2 * leg.index() + 1] = t;
+            }
+        }
+    }
+
+    fn project(&self, s: &mut FullState, ws: &mut Workspace) -> Result<(), ModelError> {
+        let w = self.walker();
+        let set = s.hybrid.constraints(w)?;
+        w.project_positions(&set, &mut s.q, 1e-12, 10, ws)?;
+        w.project_velocities(&set, &s.q, &mut s.qd, ws)?;
+        Ok(())
+    }
+
+    /// Shoot segment `i` from `x` for `t` with free torques `p`; with `start`, what the step's
+    /// start lets go is let go after the foot-strike (as the next segment starts).
+    fn shot(
+        &self,
+        i: usize,
+        x: &[f64],
+        t: f64,
+        p: &[f64],
+        start: bool,
+    ) -> Result<ShotEnd, ImposedError> {
+        let w = self.walker();
+        let n = w.dof();
+        let cfg = self.sim.config();
+        let schedule = self.schedule(p);
+        let popts = self.sim.phase_options();
+        let mut ws = Workspace::new();
+        let mut s = self.state(i, x)?;
+        self.project(&mut s, &mut ws)?;
+        // The flow: the phase system of the segment, the ankle switch applied, every other
+        // event of the free engine passed through.
+        let mut solver = Solver::new(&SolverOptions::from(&cfg.sim))?;
+        let hip = hip_torque(w, &schedule, &s.hybrid);
+        let mut sys = PhaseSystem::new(w, &s.hybrid, hip, &popts)?;
+        let mut y: Vec<f64> = s.q.iter().chain(&s.qd).copied().collect();
+        y.resize(2 * n + contact_phases::phase_system::WORK_INTEGRALS, 0.0);
+        solver.reset(&mut sys, 0.0, &y)?;
+        loop {
+            let adv = solver.advance(&mut sys, t, &mut ());
+            let adv = match adv {
+                Ok(a) => a,
+                Err(e) => return Err(sys.take_error().map_or(e.into(), Into::into)),
+            };
+            match adv {
+                Advance::StopTime => break,
+                Advance::Interrupted => return Err(ImposedError::Interrupted { segment: i }),
+                Advance::Event(e) => {
+                    let now = solver.t();
+                    y.copy_from_slice(solver.y());
+                    if let GuardKind::AnkleSwitch { leg } = sys.guard_kinds()[e.guard] {
+                        s.hybrid.ankle[leg.index()] = AnkleMode::Stiff;
+                        sys = PhaseSystem::new(w, &s.hybrid, hip, &popts)?;
+                    }
+                    solver.reset(&mut sys, now, &y)?;
+                }
+            }
+        }
+        s.q.copy_from_slice(&solver.y()[..n]);
+        s.qd.copy_from_slice(&solver.y()[n..2 * n]);
+        self.project(&mut s, &mut ws)?;
+        // The guard of the transition, scaled.
+        let prm = w.params();
+        let mg = prm.total_mass * prm.gravity;
+        let l = prm.leg_length;
+        let transition = &self.spec.transitions[i];
+        let force =
+            |row: RowId, scale: f64, sys: &mut PhaseSystem<'_>| -> Result<f64, ModelError> {
+                let y: Vec<f64> = s.q.iter().chain(&s.qd).copied().collect();
+                sys.solve_at(&y)?;
+                let r = sys
+                    .constraints()
+                    .row_of(row)
+                    .ok_or(ModelError::SingularConstraints {
+                        row: row.to_string(),
+                        value: 0.0,
+                    })?;
+                Ok(sys.multipliers()[r] / scale)
+            };
+        let guard = match transition {
+            Transition::Release(set) => match set[0] {
+                Released::Point(leg, pt) => force(RowId::Normal(pt.point(leg)), mg, &mut sys)?,
+                Released::Knee => force(RowId::KneeLock, mg * l, &mut sys)?,
+            },
+            Transition::Impact(imp) => match imp.kind {
+                ImpactKind::KneeLock => {
+                    let c = w.coords();
+                    s.q[c.theta2s.unwrap_or(c.theta2)] - s.q[c.theta2]
+                }
+                ImpactKind::Touchdown { leg, point } => w.position(point.point(leg), &s.q)?[1] / l,
+            },
+        };
+        // The transition.
+        match transition {
+            Transition::Release(set) => {
+                for r in set {
+                    release_unilateral(w, &mut s, unilateral(*r));
+                }
+            }
+            Transition::Impact(imp) => {
+                let pre = s.hybrid;
+                let mut h = pre;
+                let (arriving, mut rigid, from_air) = match imp.kind {
+                    ImpactKind::KneeLock => {
+                        h.knee = KneeState::Latched;
+                        (None, None, false)
+                    }
+                    ImpactKind::Touchdown { leg, point } => {
+                        let i = leg.index();
+                        let old = pre.contact[i];
+                        let at = w.position(point.point(leg), &s.q)?;
+                        let heel = w.position(Point::Heel(leg), &s.q).unwrap_or([at[0], 0.0]);
+                        h.contact[i] = touch(old, point, [at[0], 0.0], heel);
+                        let from_air = old == FootContact::Air;
+                        let knees = w.coords().theta2s.is_some();
+                        if leg == Leg::Two && from_air && knees && h.knee == KneeState::Stop {
+                            h.knee = KneeState::Latched;
+                        }
+                        let other_flat = matches!(h.contact[1 - i], FootContact::Flat { .. });
+                        let rigid = match cfg.sim.arrival_ankle {
+                            _ if !from_air => None,
+                            ArrivalAnkle::Rigid => Some(leg),
+                            ArrivalAnkle::RigidUnlessTrailingFlat if other_flat => None,
+                            ArrivalAnkle::RigidUnlessTrailingFlat => Some(leg),
+                            ArrivalAnkle::Spring => None,
+                        };
+                        (Some((leg, point)), rigid, from_air)
+                    }
+                };
+                let released: Vec<Unilateral> =
+                    imp.released.iter().map(|r| unilateral(*r)).collect();
+                for u in &released {
+                    match *u {
+                        Unilateral::Knee => h.knee = KneeState::Free,
+                        Unilateral::Contact(leg, pt) => {
+                            let toe = w.position(Point::Toe(leg), &s.q).unwrap_or([0.0; 2]);
+                            h.contact[leg.index()] = release(h.contact[leg.index()], pt, toe);
+                        }
+                    }
+                }
+                if rigid.is_some_and(|l| !h.contact[l.index()].on_ground()) {
+                    rigid = None;
+                }
+                let opts = ImpactOptions {
+                    post: PostImpactSet::Imposed,
+                    tol_impulse: 0.0, // unused: nothing is released by sign
+                    arriving,
+                    rigid_ankle: rigid,
+                };
+                let out = resolve_impact(w, h, &s.q, &s.qd, &opts, &mut ws)?.ok_or(
+                    ModelError::SingularConstraints {
+                        row: "imposed impact".into(),
+                        value: 0.0,
+                    },
+                )?;
+                s.qd = out.qd;
+                s.hybrid = out.hybrid;
+                if let ImpactKind::Touchdown { leg, .. } = imp.kind {
+                    if from_air && w.coords().foot(leg).is_some() {
+                        s.hybrid.ankle[leg.index()] = AnkleMode::Loading;
+                    }
+                }
+                let touchdown = matches!(imp.kind, ImpactKind::Touchdown { .. });
+                let mut resets = Vec::new();
+                apply_released(w, &mut s, &pre, &released, touchdown, &mut resets);
+                if imp.foot_strike {
+                    swap_legs(w, &mut s);
+                    s.hybrid.ankle[0] = if self.flat() {
+                        AnkleMode::Loading
+                    } else {
+                        AnkleMode::Locked
+                    };
+                    self.sim.reoriginate(&mut s);
+                    if start {
+                        for r in &self.spec.start_released {
+                            release_unilateral(w, &mut s, unilateral(*r));
+                        }
+                    }
+                }
+            }
+        }
+        Ok(ShotEnd { guard, next: s })
+    }
+
+    /// The ankle plan: each segment's start modes, by shooting the segments of `orbit` in
+    /// order from the first segment's modes (mode 1 at the stance foot, the swing foot locked,
+    /// unless the plan already holds others), the modes each shot ends with starting the next.
+    pub fn derive_plan(&mut self, orbit: &Orbit) -> Result<(), ImposedError> {
+        for i in 0..self.spec.segments.len() {
+            let end = self.shot(i, &orbit.x[i], orbit.t[i], &orbit.p, true)?;
+            let j = (i + 1) % self.spec.segments.len();
+            if j > 0 {
+                self.plan[j] = end.next.hybrid.ankle;
+            }
+        }
+        Ok(())
+    }
+
+    /// A guess for the solver from one step of the free engine from `start` (a section state
+    /// of this walker): the segments' durations from the times of the step's events, their
+    /// start states by shooting the imposed segments in order from `start`, and the free
+    /// torques from the configuration.
+    pub fn guess_from_step(&mut self, start: &FullState) -> Result<Orbit, ImposedError> {
+        let (record, _) = self.sim.step(start).map_err(|_| ImposedError::Guess {
+            reason: "the start state was refused",
+        })?;
+        if record.failure.is_some() {
+            return Err(ImposedError::Guess {
+                reason: "the step failed",
+            });
+        }
+        let times: Vec<f64> = record
+            .events
+            .iter()
+            .filter(|e| changes_constraints(&e.kind.to_string()))
+            .map(|e| e.t)
+            .collect();
+        let skip = usize::from(!self.spec.start_released.is_empty());
+        let times = times.get(skip..).unwrap_or(&[]);
+        if times.len() != self.spec.segments.len() {
+            return Err(ImposedError::Guess {
+                reason: "its events are not the sequence's transitions",
+            });
+        }
+        let mut t_prev = 0.0;
+        let durations: Vec<f64> = times
+            .iter()
+            .map(|&t| {
+                let d = t - t_prev;
+                t_prev = t;
+                d.max(1e-9)
+            })
+            .collect();
+        let p: Vec<f64> = {
+            let s = &self.sim.config().hip_torque;
+            self.free
+                .iter()
+                .map(|l| s.torque(Some(l.letter())))
+                .collect()
+        };
+        let dim = self.dim(0);
+        let mut x0 = vec![0.0; dim];
+        let mut st = start.clone();
+        for r in &self.spec.start_released {
+            release_unilateral(self.walker(), &mut st, unilateral(*r));
+        }
+        self.plan[0] = st.hybrid.ankle;
+        self.coords(&st, &mut x0);
+        let mut orbit = Orbit {
+            x: vec![x0; self.spec.segments.len()],
+            t: durations,
+            p,
+        };
+        for i in 0..self.spec.segments.len() - 1 {
+            let end = self.shot(i, &orbit.x[i].clone(), orbit.t[i], &orbit.p, true)?;
+            self.plan[i + 1] = end.next.hybrid.ankle;
+            let mut x = vec![0.0; dim];
+            self.coords(&end.next, &mut x);
+            orbit.x[i + 1] = x;
+        }
+        Ok(orbit)
+    }
+
+    /// The state at the section (just after the foot-strike and the swap, before anything the
+    /// start lets go) that the last segment of `orbit` leads to: the state the free engine
+    /// starts its step from.
+    pub fn section_state(&self, orbit: &Orbit) -> Result<FullState, ImposedError> {
+        let last = self.spec.segments.len() - 1;
+        Ok(self
+            .shot(last, &orbit.x[last], orbit.t[last], &orbit.p, false)?
+            .next)
+    }
+
+    /// The kinds of the plan's modes (`locked`, `1`, `2`, `3`), without the heel-off memory.
+    fn plan_kinds(&self) -> Vec<[&'static str; 2]> {
+        self.plan
+            .iter()
+            .map(|m| [m[0].name(), m[1].name()])
+            .collect()
+    }
+}
+
+/// Whether an event of the free engine (by its text) changes the constraint set: the ones an
+/// imposed sequence's transitions stand for.
+fn changes_constraints(kind: &str) -> bool {
+    kind.starts_with("release ")
+        || kind.starts_with("foot-strike ")
+        || kind == "knee-release"
+        || kind == "knee-lock"
+        || kind == "start: force check"
+        || (kind.starts_with("touchdown ") && !kind.contains('('))
+}
+
+fn unilateral(r: Released) -> Unilateral {
+    match r {
+        Released::Point(leg, pt) => Unilateral::Contact(leg, pt),
+        Released::Knee => Unilateral::Knee,
+    }
+}
+
+impl Segments for ImposedWalker {
+    type Error = ImposedError;
+
+    fn count(&self) -> usize {
+        self.spec.segments.len()
+    }
+
+    fn dim(&self, _i: usize) -> usize {
+        2 * self.walker().dof() + if self.flat() { 4 } else { 0 }
+    }
+
+    fn free(&self) -> usize {
+        self.free.len()
+    }
+
+    fn shoot(
+        &self,
+        i: usize,
+        x: &[f64],
+        t: f64,
+        p: &[f64],
+        next: &mut [f64],
+    ) -> Result<f64, ImposedError> {
+        let end = self.shot(i, x, t, p, true)?;
+        self.coords(&end.next, next);
+        Ok(end.guard)
+    }
+}
+
+/// Solve `model` from `guess`: the ankle plan derived from the guess, the orbit solved, the
+/// plan derived again from the solution and the orbit solved again while it changes (three
+/// rounds at most).
+pub fn solve_imposed(
+    model: &mut ImposedWalker,
+    guess: &Orbit,
+    opts: &ShootingOptions,
+) -> Result<Shooting<ImposedError>, ShootingError> {
+    let mut orbit = guess.clone();
+    let mut last = None;
+    for _ in 0..3 {
+        if let Err(e) = model.derive_plan(&orbit) {
+            let _ = e;
+            break;
+        }
+        let before = model.plan_kinds();
+        let sol = shooting::solve(&*model, &orbit, opts)?;
+        if !sol.converged() {
+            return Ok(sol);
+        }
+        orbit = sol.orbit.clone();
+        let ok = model.derive_plan(&orbit).is_ok() && model.plan_kinds() == before;
+        last = Some(sol);
+        if ok {
+            break;
+        }
+    }
+    match last {
+        Some(s) => Ok(s),
+        None => shooting::solve(&*model, &orbit, opts),
+    }
+}
