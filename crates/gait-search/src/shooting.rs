@@ -24,7 +24,8 @@
 //! step `-J^T (J J^T)^-1 F`), and the least-squares step `-(J^T J)^-1 J^T F` when there are
 //! fewer. The Jacobian is by central differences, one segment at a time: the columns of
 //! `(x_i, t_i)` touch only segment `i`'s rows, so a Jacobian costs `2 (n_i + 1)` shots of each
-//! segment plus `2 |p|` shots of the whole cycle. The dense solves use `faer` (faster than
+//! segment plus `2 |p|` shots of the whole cycle (a duration's step is kept under half the
+//! duration, so that a short segment stays a segment). The dense solves use `faer` (faster than
 //! nalgebra from about 70 unknowns up: `cargo bench --bench linear_algebra`).
 //!
 //! Coordinates need not be minimal: a transition that projects onto a constraint manifold
@@ -151,7 +152,14 @@ pub enum ShootingStop<E> {
     Singular,
     /// No damping down to `min_damping` reduced the residual.
     NoDescent,
-    /// The guess itself could not be shot.
+    /// The iteration stalled with a segment's duration shrinking to nothing (under 1e-4 of
+    /// the period): the orbit wants that segment gone, its two transitions at one instant.
+    Collapsed {
+        /// The segment (0-based).
+        segment: usize,
+    },
+    /// A shot failed: at the guess, or in a Jacobian column (a trial step that fails is
+    /// damped instead).
     Model(E),
 }
 
@@ -194,6 +202,8 @@ pub struct Shooting<E> {
     pub iterations: usize,
     /// Segment shots made (each is one segment's flow and transition).
     pub shots: usize,
+    /// The largest residual at the guess and after every iteration.
+    pub history: Vec<f64>,
     /// Why it stopped.
     pub stop: ShootingStop<E>,
 }
@@ -260,12 +270,24 @@ impl<M: Segments> Problem<'_, M> {
         let mut trial = orbit.clone();
         let mut col = 0;
         // A column's rows: segment `seg`'s alone (None: every segment).
+        // Which columns are durations: their steps stay under half the duration, so that a
+        // short segment is not shot for a negative time.
+        let mut is_duration = vec![false; cols];
+        let mut k = 0;
+        for &n in &self.dims {
+            k += n;
+            is_duration[k] = true;
+            k += 1;
+        }
         let mut column = |this: &mut Self,
                           col: usize,
                           seg: Option<usize>,
                           jac: &mut Mat<f64>|
          -> Result<(), M::Error> {
-            let h = fd * u0[col].abs().max(1.0);
+            let mut h = fd * u0[col].abs().max(1.0);
+            if is_duration[col] {
+                h = h.min(0.5 * u0[col]);
+            }
             for (sign, buf) in [(1.0, &mut plus), (-1.0, &mut minus)] {
                 let mut u = u0.clone();
                 u[col] += sign * h;
@@ -344,6 +366,23 @@ fn newton_step(jac: &Mat<f64>, f: &[f64]) -> Option<Vec<f64>> {
     du.iter().all(|v| v.is_finite()).then_some(du)
 }
 
+/// The residual vector `F` of `model` at `orbit`, in the module docs' order: for each segment
+/// `i`, the continuity rows `next_i - x_{i+1}` then the guard `g_i`; then the extra rows.
+pub fn residuals<M: Segments>(model: &M, orbit: &Orbit) -> Result<Vec<f64>, M::Error> {
+    let s = model.count();
+    let dims: Vec<usize> = (0..s).map(|i| model.dim(i)).collect();
+    let rows: usize = dims.iter().map(|n| n + 1).sum::<usize>() + model.extra();
+    let mut pb = Problem {
+        model,
+        dims,
+        rows,
+        shots: 0,
+    };
+    let mut f = vec![0.0; rows];
+    pb.residual(orbit, &mut f)?;
+    Ok(f)
+}
+
 /// Solve the periodic multiple-shooting problem of `model` from `guess`.
 pub fn solve<M: Segments>(
     model: &M,
@@ -403,35 +442,67 @@ pub fn solve<M: Segments>(
     };
     let mut orbit = guess.clone();
     let mut f = vec![0.0; rows];
-    let done = |orbit: Orbit, f: &[f64], it, shots, stop| Shooting {
-        orbit,
-        residual: max_norm(f),
-        iterations: it,
-        shots,
-        stop,
+    let mut history = Vec::new();
+    let done = |orbit: Orbit, f: &[f64], it, shots, stop, history: &[f64]| {
+        // A stall with a vanishing segment says which.
+        let stalled = matches!(stop, ShootingStop::NoDescent | ShootingStop::MaxIterations);
+        let period = orbit.period();
+        let shortest = (0..orbit.t.len()).min_by(|&a, &b| orbit.t[a].total_cmp(&orbit.t[b]));
+        let stop = match shortest {
+            Some(k) if stalled && orbit.t[k] < 1e-4 * period => {
+                ShootingStop::Collapsed { segment: k }
+            }
+            _ => stop,
+        };
+        Shooting {
+            orbit,
+            residual: max_norm(f),
+            iterations: it,
+            shots,
+            history: history.to_vec(),
+            stop,
+        }
     };
     if let Err(e) = pb.residual(&orbit, &mut f) {
         let shots = pb.shots;
-        return Ok(done(orbit, &[f64::NAN], 0, shots, ShootingStop::Model(e)));
+        return Ok(done(
+            orbit,
+            &[f64::NAN],
+            0,
+            shots,
+            ShootingStop::Model(e),
+            &history,
+        ));
     }
     let mut trial = orbit.clone();
     let mut ft = vec![0.0; rows];
     for it in 0..=opts.max_iterations {
         let norm = max_norm(&f);
+        history.push(norm);
         if norm <= opts.tol {
             let shots = pb.shots;
-            return Ok(done(orbit, &f, it, shots, ShootingStop::Converged));
+            return Ok(done(
+                orbit,
+                &f,
+                it,
+                shots,
+                ShootingStop::Converged,
+                &history,
+            ));
         }
         if it == opts.max_iterations {
             break;
         }
-        let Ok(jac) = pb.jacobian(&orbit, opts.fd_step) else {
-            let shots = pb.shots;
-            return Ok(done(orbit, &f, it, shots, ShootingStop::Singular));
+        let jac = match pb.jacobian(&orbit, opts.fd_step) {
+            Ok(j) => j,
+            Err(e) => {
+                let shots = pb.shots;
+                return Ok(done(orbit, &f, it, shots, ShootingStop::Model(e), &history));
+            }
         };
         let Some(du) = newton_step(&jac, &f) else {
             let shots = pb.shots;
-            return Ok(done(orbit, &f, it, shots, ShootingStop::Singular));
+            return Ok(done(orbit, &f, it, shots, ShootingStop::Singular, &history));
         };
         // Damped: halve until |F| (2-norm) decreases.
         let two = |f: &[f64]| f.iter().map(|v| v * v).sum::<f64>().sqrt();
@@ -452,7 +523,14 @@ pub fn solve<M: Segments>(
             lambda *= 0.5;
             if lambda < opts.min_damping {
                 let shots = pb.shots;
-                return Ok(done(orbit, &f, it + 1, shots, ShootingStop::NoDescent));
+                return Ok(done(
+                    orbit,
+                    &f,
+                    it + 1,
+                    shots,
+                    ShootingStop::NoDescent,
+                    &history,
+                ));
             }
         }
     }
@@ -463,5 +541,6 @@ pub fn solve<M: Segments>(
         opts.max_iterations,
         shots,
         ShootingStop::MaxIterations,
+        &history,
     ))
 }

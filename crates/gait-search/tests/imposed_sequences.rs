@@ -2,15 +2,16 @@
 //! (`gait_search::imposed`), against the free hybrid engine: the printed sequence of each
 //! walking preset's period-one gait, imposed, must give back the fixed point that single
 //! shooting on the free engine's step map finds, to 1e-8, from the free step and from a guess
-//! perturbed by 1e-3 (issue 12, item 5).
+//! perturbed by 1e-3 (issue 12, item 5); their orbits are admissible (positive margin), and
+//! a wrong sequence for the gait5 walker is not, with the constraint that forbids it named.
 
 use contact_phases::record::sequence_text;
 use contact_phases::section_from_state;
 use contact_phases::sequence::SequenceSpec;
 use contact_phases::WalkerConfig;
-use gait_search::imposed::{solve_imposed, ImposedWalker};
-use gait_search::shooting::{Orbit, ShootingOptions};
-use gait_search::{find_fixed_point, NewtonOptions, StepMap, WalkerMap};
+use gait_search::imposed::{solve_imposed, ImposedWalker, MarginOptions};
+use gait_search::shooting::{Orbit, ShootingOptions, ShootingStop};
+use gait_search::{find_fixed_point, NewtonOptions, WalkerMap};
 
 struct Case {
     model: ImposedWalker,
@@ -112,7 +113,91 @@ fn the_prototype_imposed_comes_back_to_its_fixed_point() {
 }
 
 #[test]
-fn map_dims_are_the_sections() {
-    let map = WalkerMap::new(WalkerConfig::preset("gait5").unwrap()).unwrap();
-    assert_eq!(map.dim(), map.start().len());
+fn the_walking_presets_orbits_are_admissible_and_name_their_closest_constraint() {
+    for preset in ["compass-gait", "gait5", "prototype"] {
+        let Case {
+            mut model,
+            guess,
+            text,
+            ..
+        } = case(preset);
+        let sol = solve_imposed(&mut model, &guess, &ShootingOptions::default()).unwrap();
+        assert!(sol.converged());
+        let m = model
+            .margins(&sol.orbit, &MarginOptions::default())
+            .unwrap();
+        eprintln!(
+            "{preset} `{text}`: margin {:.4} at {} (t = {:.4} s), scuff {:.4} m",
+            m.margin, m.binding, m.binding.t, m.scuff_depth
+        );
+        for e in &m.entries {
+            eprintln!("    {e}: {:.5} at t = {:.4}", e.value, e.t);
+        }
+        assert!(m.margin > 0.0, "{preset}: {} = {}", m.binding, m.margin);
+    }
+}
+
+/// The gait5 orbit, solved, and the walker with another sequence imposed, from a guess made
+/// of the gait5 orbit's segments `map` (each new segment starts from that gait5 segment's
+/// state and lasts the sum of the durations listed), made continuous by a forward pass.
+fn from_gait5(seq: &str, map: &[(usize, &[usize])]) -> (ImposedWalker, Orbit) {
+    let Case {
+        mut model, guess, ..
+    } = case("gait5");
+    let g5 = solve_imposed(&mut model, &guess, &ShootingOptions::default()).unwrap();
+    assert!(g5.converged());
+    let sim = model.simulator().clone();
+    let spec = SequenceSpec::parse(seq, sim.walker()).unwrap();
+    assert_eq!(spec.segments.len(), map.len(), "{seq}");
+    let mut wrong = ImposedWalker::new(sim, spec, vec![]);
+    let mut guess = Orbit {
+        x: map.iter().map(|(k, _)| g5.orbit.x[*k].clone()).collect(),
+        t: map
+            .iter()
+            .map(|(_, ts)| ts.iter().map(|k| g5.orbit.t[*k]).sum())
+            .collect(),
+        p: vec![],
+    };
+    wrong.forward(&mut guess).unwrap();
+    (wrong, guess)
+}
+
+#[test]
+fn the_gait5_walker_without_its_heel_rock_fails_its_margin_at_the_pulling_toe() {
+    // The free engine lets the new stance toe go at the section (its force check finds it
+    // pulling), and the foot rocks on its heel: `*[Heel,Air,stop] *[Heel,Air,free]
+    // *touchdown(toe1)`. Imposing the toe down instead, `B C D E G I J M`, the orbit keeps the
+    // knee straight: the free-knee part of B shrinks to nothing (the solver says so: the
+    // segment collapsed, its knee release and knee lock at one instant), and the margin fails
+    // at the start, where the toe would have to pull.
+    let (mut model, guess) = from_gait5(
+        "B C D E G I J M",
+        &[
+            (0, &[0]),
+            (1, &[1, 2]),
+            (3, &[3]),
+            (4, &[4]),
+            (5, &[5]),
+            (6, &[6]),
+        ],
+    );
+    let sol = solve_imposed(&mut model, &guess, &ShootingOptions::default()).unwrap();
+    assert_eq!(
+        sol.stop,
+        ShootingStop::Collapsed { segment: 1 },
+        "durations {:?}, history {:?}",
+        sol.orbit.t,
+        sol.history
+    );
+    assert!(sol.residual < 1e-8, "residual {:e}", sol.residual);
+    let m = model
+        .margins(&sol.orbit, &MarginOptions::default())
+        .unwrap();
+    eprintln!(
+        "B C D E G I J M on gait5: margin {:.5} at {}",
+        m.margin, m.binding
+    );
+    assert_eq!(m.binding.to_string(), "B: toe1 force");
+    assert!(m.margin < -0.05, "{} = {}", m.binding, m.margin);
+    assert_eq!(m.binding.t, 0.0);
 }

@@ -10,9 +10,9 @@
 //! tau_off_2)` (MODEL.md 4 item 3; zero unless that ankle is in mode 3). Each shot first
 //! projects `x` onto the segment's constraints (the contacts anchored on the ground where
 //! `x` puts them), so the directions off them are contracted and the Newton matrix stays
-//! regular; then it flows for the segment's duration. Events of the free engine inside a
-//! segment are passed through, except the ankle's switch to mode 2, which is applied as the
-//! engine applies it. At the end the state is projected as the engine does after every event,
+//! regular; then it flows for the segment's duration. Of the free engine's events inside a
+//! segment only the ankle's switch to mode 2 is watched, and applied as the engine applies
+//! it; the others (arming, a touchdown or release a little early) are not the sequence's. At the end the state is projected as the engine does after every event,
 //! and the guard of the segment's transition is returned, scaled: a contact force or the knee
 //! stop's reaction over `M g` (`M g l`), a height over `l`, the knee angle in rad.
 //!
@@ -68,10 +68,91 @@ pub struct ImposedWalker {
     plan: Vec<[AnkleMode; 2]>,
 }
 
+mod margin;
+pub use margin::{MarginEntry, MarginOptions, Margins, Quantity};
+
+/// A segment's phase system with only the guards a shot acts on (the ankle's switch to mode
+/// 2): the free engine's other events would restart the integrator at points that move with
+/// the unknowns, and make the residual jump by the event location's tolerance.
+struct Flow<'a> {
+    sys: PhaseSystem<'a>,
+    keep: Vec<usize>,
+    guards: Vec<integrators::Guard>,
+    buf: Vec<f64>,
+}
+
+impl<'a> Flow<'a> {
+    fn new(sys: PhaseSystem<'a>) -> Self {
+        let keep: Vec<usize> = sys
+            .guard_kinds()
+            .iter()
+            .enumerate()
+            .filter(|(_, k)| matches!(k, GuardKind::AnkleSwitch { .. }))
+            .map(|(i, _)| i)
+            .collect();
+        let all = integrators::System::guards(&sys);
+        let guards = keep.iter().map(|&i| all[i]).collect();
+        let buf = vec![0.0; all.len()];
+        Flow {
+            sys,
+            keep,
+            guards,
+            buf,
+        }
+    }
+
+    /// The kind of kept guard `k`.
+    fn kind(&self, k: usize) -> GuardKind {
+        self.sys.guard_kinds()[self.keep[k]]
+    }
+}
+
+impl integrators::System for Flow<'_> {
+    fn dim(&self) -> usize {
+        self.sys.dim()
+    }
+    fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) {
+        self.sys.rhs(t, y, dy);
+    }
+    fn guards(&self) -> &[integrators::Guard] {
+        &self.guards
+    }
+    fn eval_guards(&mut self, t: f64, y: &[f64], g: &mut [f64]) {
+        self.sys.eval_sampled_guards(t, y, &mut self.buf);
+        for (gk, &i) in g.iter_mut().zip(&self.keep) {
+            *gk = self.buf[i];
+        }
+    }
+    fn eval_sampled_guards(&mut self, t: f64, y: &[f64], g: &mut [f64]) {
+        self.eval_guards(t, y, g);
+    }
+}
+
 /// What a shot gives: the guard value, the state after the transition.
 struct ShotEnd {
     guard: f64,
     next: FullState,
+}
+
+/// What a traced shot records for the admissibility margins.
+#[derive(Debug, Default)]
+struct Trace {
+    /// Samples along the flow at `T k / N`, `k = 0..=N`: the time and the state (its hybrid
+    /// part with the ankle modes of that instant).
+    samples: Vec<(f64, FullState)>,
+    /// The impact at the end, if the transition is one.
+    impact: Option<TracedImpact>,
+}
+
+/// An impact of a traced shot.
+#[derive(Debug)]
+struct TracedImpact {
+    /// The impulses by row.
+    impulses: Vec<(RowId, f64)>,
+    /// The post-impact state (before any swap).
+    post: FullState,
+    /// The constraints let go in the impulse.
+    released: Vec<Unilateral>,
 }
 
 impl ImposedWalker {
@@ -208,6 +289,7 @@ impl ImposedWalker {
         t: f64,
         p: &[f64],
         start: bool,
+        mut trace: Option<(&mut Trace, usize)>,
     ) -> Result<ShotEnd, ImposedError> {
         let w = self.walker();
         let n = w.dof();
@@ -221,25 +303,46 @@ impl ImposedWalker {
         // event of the free engine passed through.
         let mut solver = Solver::new(&SolverOptions::from(&cfg.sim))?;
         let hip = hip_torque(w, &schedule, &s.hybrid);
-        let mut sys = PhaseSystem::new(w, &s.hybrid, hip, &popts)?;
+        let mut sys = Flow::new(PhaseSystem::new(w, &s.hybrid, hip, &popts)?);
         let mut y: Vec<f64> = s.q.iter().chain(&s.qd).copied().collect();
         y.resize(2 * n + contact_phases::phase_system::WORK_INTEGRALS, 0.0);
         solver.reset(&mut sys, 0.0, &y)?;
+        // Traced: stop at each sample time.
+        let samples = trace.as_ref().map_or(0, |(_, n)| *n);
+        let mut k = 0usize;
+        if let Some((tr, _)) = trace.as_mut() {
+            tr.samples.push((0.0, s.clone()));
+        }
         loop {
-            let adv = solver.advance(&mut sys, t, &mut ());
+            let stop = if samples > 0 {
+                (t * (k + 1) as f64 / samples as f64).min(t)
+            } else {
+                t
+            };
+            let adv = solver.advance(&mut sys, stop, &mut ());
             let adv = match adv {
                 Ok(a) => a,
-                Err(e) => return Err(sys.take_error().map_or(e.into(), Into::into)),
+                Err(e) => return Err(sys.sys.take_error().map_or(e.into(), Into::into)),
             };
             match adv {
+                Advance::StopTime if samples > 0 && k + 1 < samples => {
+                    k += 1;
+                    if let Some((tr, _)) = trace.as_mut() {
+                        let mut at = s.clone();
+                        at.t = solver.t();
+                        at.q.copy_from_slice(&solver.y()[..n]);
+                        at.qd.copy_from_slice(&solver.y()[n..2 * n]);
+                        tr.samples.push((at.t, at));
+                    }
+                }
                 Advance::StopTime => break,
                 Advance::Interrupted => return Err(ImposedError::Interrupted { segment: i }),
                 Advance::Event(e) => {
                     let now = solver.t();
                     y.copy_from_slice(solver.y());
-                    if let GuardKind::AnkleSwitch { leg } = sys.guard_kinds()[e.guard] {
+                    if let GuardKind::AnkleSwitch { leg } = sys.kind(e.guard) {
                         s.hybrid.ankle[leg.index()] = AnkleMode::Stiff;
-                        sys = PhaseSystem::new(w, &s.hybrid, hip, &popts)?;
+                        sys = Flow::new(PhaseSystem::new(w, &s.hybrid, hip, &popts)?);
                     }
                     solver.reset(&mut sys, now, &y)?;
                 }
@@ -248,11 +351,17 @@ impl ImposedWalker {
         s.q.copy_from_slice(&solver.y()[..n]);
         s.qd.copy_from_slice(&solver.y()[n..2 * n]);
         self.project(&mut s, &mut ws)?;
+        if let Some((tr, _)) = trace.as_mut() {
+            let mut at = s.clone();
+            at.t = t;
+            tr.samples.push((t, at));
+        }
         // The guard of the transition, scaled.
         let prm = w.params();
         let mg = prm.total_mass * prm.gravity;
         let l = prm.leg_length;
         let transition = &self.spec.transitions[i];
+        let mut sys = sys.sys;
         let force =
             |row: RowId, scale: f64, sys: &mut PhaseSystem<'_>| -> Result<f64, ModelError> {
                 let y: Vec<f64> = s.q.iter().chain(&s.qd).copied().collect();
@@ -344,6 +453,13 @@ impl ImposedWalker {
                 )?;
                 s.qd = out.qd;
                 s.hybrid = out.hybrid;
+                if let Some((tr, _)) = trace.as_mut() {
+                    tr.impact = Some(TracedImpact {
+                        impulses: out.impulses.clone(),
+                        post: s.clone(),
+                        released: released.clone(),
+                    });
+                }
                 if let ImpactKind::Touchdown { leg, .. } = imp.kind {
                     if from_air && w.coords().foot(leg).is_some() {
                         s.hybrid.ankle[leg.index()] = AnkleMode::Loading;
@@ -376,11 +492,27 @@ impl ImposedWalker {
     /// unless the plan already holds others), the modes each shot ends with starting the next.
     pub fn derive_plan(&mut self, orbit: &Orbit) -> Result<(), ImposedError> {
         for i in 0..self.spec.segments.len() {
-            let end = self.shot(i, &orbit.x[i], orbit.t[i], &orbit.p, true)?;
+            let end = self.shot(i, &orbit.x[i], orbit.t[i], &orbit.p, true, None)?;
             let j = (i + 1) % self.spec.segments.len();
             if j > 0 {
                 self.plan[j] = end.next.hybrid.ankle;
             }
+        }
+        Ok(())
+    }
+
+    /// Make `orbit` continuous by shooting forward: each segment's start state (after the
+    /// first) becomes the state the previous segment's shot leads to, the ankle plan with it.
+    /// Only the last transition (periodicity) and the guards are left unsatisfied: a guess in
+    /// the manner of single shooting, from a rough multiple-shooting one.
+    pub fn forward(&mut self, orbit: &mut Orbit) -> Result<(), ImposedError> {
+        let dim = self.dim(0);
+        for i in 0..self.spec.segments.len() - 1 {
+            let end = self.shot(i, &orbit.x[i], orbit.t[i], &orbit.p, true, None)?;
+            self.plan[i + 1] = end.next.hybrid.ankle;
+            let mut x = vec![0.0; dim];
+            self.coords(&end.next, &mut x);
+            orbit.x[i + 1] = x;
         }
         Ok(())
     }
@@ -440,13 +572,7 @@ impl ImposedWalker {
             t: durations,
             p,
         };
-        for i in 0..self.spec.segments.len() - 1 {
-            let end = self.shot(i, &orbit.x[i].clone(), orbit.t[i], &orbit.p, true)?;
-            self.plan[i + 1] = end.next.hybrid.ankle;
-            let mut x = vec![0.0; dim];
-            self.coords(&end.next, &mut x);
-            orbit.x[i + 1] = x;
-        }
+        self.forward(&mut orbit)?;
         Ok(orbit)
     }
 
@@ -456,7 +582,7 @@ impl ImposedWalker {
     pub fn section_state(&self, orbit: &Orbit) -> Result<FullState, ImposedError> {
         let last = self.spec.segments.len() - 1;
         Ok(self
-            .shot(last, &orbit.x[last], orbit.t[last], &orbit.p, false)?
+            .shot(last, &orbit.x[last], orbit.t[last], &orbit.p, false, None)?
             .next)
     }
 
@@ -510,7 +636,7 @@ impl Segments for ImposedWalker {
         p: &[f64],
         next: &mut [f64],
     ) -> Result<f64, ImposedError> {
-        let end = self.shot(i, x, t, p, true)?;
+        let end = self.shot(i, x, t, p, true, None)?;
         self.coords(&end.next, next);
         Ok(end.guard)
     }
