@@ -12,8 +12,8 @@ use gait_search::continuation::{continue_branch, Branch, ContinuationSpec};
 use gait_search::grid::{linspace, Shard};
 use gait_search::params::Tie;
 use gait_search::{
-    find_fixed_point, CompassGait, FixedPoint, NewtonOptions, SectionMap, SimplestWalker, StepMap,
-    WalkerMap, WalkerMapOptions,
+    find_fixed_point, CompassGait, CompassMapOptions, FixedPoint, MapFactory, NewtonOptions,
+    SectionMap, SimplestWalker, StepMap, WalkerMap, WalkerMapOptions,
 };
 use serde_json::{json, Value};
 
@@ -295,10 +295,20 @@ fn set_threads(n: Option<usize>) -> Result<(), UserError> {
     Ok(())
 }
 
-/// The configuration of a command that varies configuration fields (continue, sweep, atlas):
-/// `--model` has no fields to vary, so it is refused rather than ignored.
-fn field_config(args: &WalkerArgs) -> Result<(WalkerConfig, String), UserError> {
-    if let Some(m) = &args.model {
+/// The step map of a command that varies configuration fields (continue, sweep, atlas): the
+/// general engine's foot-strike map, or with `--model compass-gait` the reduced compass path.
+#[derive(Debug, Clone, Copy)]
+enum FieldMap {
+    Walker(WalkerMapOptions),
+    Compass(CompassMapOptions),
+}
+
+/// The configuration of a command that varies configuration fields (continue, sweep, atlas),
+/// its label and its step map. `--model simplest-walker` has no fields to vary, so it is
+/// refused rather than ignored; `--model compass-gait` varies the fields of its configuration
+/// (default: the `compass-gait` preset).
+fn field_config(args: &WalkerArgs) -> Result<(WalkerConfig, String, FieldMap), UserError> {
+    if let Some(m @ ModelKind::SimplestWalker) = &args.model {
         return Err(UserError(format!(
             "--model {}: this command varies configuration fields; use --preset or --config",
             m.name()
@@ -315,10 +325,38 @@ fn field_config(args: &WalkerArgs) -> Result<(WalkerConfig, String), UserError> 
             sec.name()
         )));
     }
-    let (cfg, label) = base_config(args)?;
+    let (cfg, label, map) = if args.model == Some(ModelKind::CompassGait) {
+        if let Some(t) = args.trailing {
+            return Err(UserError(format!(
+                "--trailing {}: not used by --model compass-gait (point feet, its one section)",
+                t.name()
+            )));
+        }
+        let mut a = args.clone();
+        if a.config.is_none() && a.preset.is_none() {
+            a.preset = Some("compass-gait".into());
+        }
+        let (cfg, label) = base_config(&a)?;
+        let opts = CompassMapOptions {
+            rtol: Some(args.rtol()),
+            atol: Some(args.rtol()),
+        };
+        opts.build(&cfg)
+            .map_err(|e| UserError(format!("--model compass-gait with {label}: {e}")))?;
+        (
+            cfg,
+            format!("{label} (reduced compass path)"),
+            FieldMap::Compass(opts),
+        )
+    } else {
+        let (cfg, label) = base_config(args)?;
+        (cfg, label, FieldMap::Walker(map_options(args)?))
+    };
     if let Some(g) = &args.guess {
-        let map = WalkerMap::with_options(cfg.clone(), map_options(args)?).map_err(user)?;
-        let names = map.names();
+        let names = match map {
+            FieldMap::Walker(o) => o.build(&cfg).map_err(user)?.names(),
+            FieldMap::Compass(o) => o.build(&cfg).map_err(user)?.names(),
+        };
         if g.len() != names.len() {
             return Err(UserError(format!(
                 "--guess {}: expected {} values ({}), got {}",
@@ -329,7 +367,7 @@ fn field_config(args: &WalkerArgs) -> Result<(WalkerConfig, String), UserError> 
             )));
         }
     }
-    Ok((cfg, label))
+    Ok((cfg, label, map))
 }
 
 fn base_config(args: &WalkerArgs) -> Result<(WalkerConfig, String), UserError> {
@@ -1140,7 +1178,21 @@ fn check_axes(cfg: &WalkerConfig, axes: &[(&str, &Axis)], ties: &[Tie]) -> Resul
 
 fn run_atlas(args: &AtlasArgs, axes: Vec<Axis>, name: &str) -> Result<String, UserError> {
     set_threads(args.walker.threads)?;
-    let (cfg, label) = field_config(&args.walker)?;
+    let (cfg, label, map) = field_config(&args.walker)?;
+    match map {
+        FieldMap::Walker(o) => run_atlas_with(args, axes, name, cfg, label, o),
+        FieldMap::Compass(o) => run_atlas_with(args, axes, name, cfg, label, o),
+    }
+}
+
+fn run_atlas_with<F: MapFactory + std::fmt::Debug>(
+    args: &AtlasArgs,
+    axes: Vec<Axis>,
+    name: &str,
+    cfg: WalkerConfig,
+    label: String,
+    map: F,
+) -> Result<String, UserError> {
     let sh = shard(&args.shard)?;
     check::out_dir("--out", &args.out)?;
     let mut base = cfg;
@@ -1160,7 +1212,7 @@ fn run_atlas(args: &AtlasArgs, axes: Vec<Axis>, name: &str) -> Result<String, Us
         axes,
         ties,
         newton: newton_options(&args.walker),
-        map: map_options(&args.walker)?,
+        map,
         settle_steps: args.settle,
     };
     gait_search::atlas::check_atlas(&base, &spec).map_err(user)?;
@@ -1404,7 +1456,7 @@ fn max_points(s: &str) -> Result<usize, String> {
 
 /// `biped continue`.
 pub fn continuation(args: &ContinueArgs) -> Result<String, UserError> {
-    let (cfg, label) = field_config(&args.walker)?;
+    let (cfg, label, map) = field_config(&args.walker)?;
     let z0 = args
         .walker
         .guess
@@ -1450,7 +1502,7 @@ pub fn continuation(args: &ContinueArgs) -> Result<String, UserError> {
         max_step: args.max_step,
         max_points: args.max_points,
         newton: newton_options(&args.walker),
-        map: map_options(&args.walker)?,
+        map,
     };
     let progress = Progress::new("continue");
     let count = std::cell::Cell::new(0usize);
@@ -1465,7 +1517,10 @@ pub fn continuation(args: &ContinueArgs) -> Result<String, UserError> {
             p.max_multiplier
         ));
     };
-    let branch = continue_branch(&cfg, &z0, &spec, &show);
+    let branch = match spec.map {
+        FieldMap::Walker(o) => continue_branch(&cfg, &z0, &spec.with_map(o), &show),
+        FieldMap::Compass(o) => continue_branch(&cfg, &z0, &spec.with_map(o), &show),
+    };
     progress.finish();
     let branch = branch.map_err(user)?;
     write_branch(&branch, &args.out, &label)?;
@@ -1860,6 +1915,9 @@ pub struct ActuationArgs {
     /// Target gait, 1..5.
     #[arg(long, value_parser = clap::value_parser!(u8).range(1..=5))]
     gait: u8,
+    /// Refused: the reference walkers are passive, with no hip torque to search.
+    #[arg(long, value_enum)]
+    model: Option<ModelKind>,
     /// Optional target velocity, l/s.
     #[arg(long, value_parser = check::positive)]
     velocity: Option<f64>,
@@ -1901,6 +1959,13 @@ fn budget(s: &str) -> Result<usize, String> {
 
 /// `biped search-actuation`.
 pub fn search_actuation(args: &ActuationArgs) -> Result<String, UserError> {
+    if let Some(m) = args.model {
+        return Err(UserError(format!(
+            "--model {}: search-actuation searches a hip-torque schedule, and this model is \
+             passive (no hip torque); start from a seven-link walker with --from or --from-config",
+            m.name()
+        )));
+    }
     check::out_file("--out", &args.out)?;
     if !(1..=5).contains(&args.gait) {
         return Err(UserError(format!("--gait {}: expected 1..5", args.gait)));

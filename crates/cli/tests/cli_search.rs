@@ -155,3 +155,69 @@ fn fixed_point_at_the_knee_lock_section() {
     let (code, _, _) = biped(&["fixed-point", "--section", "mid-swing"]);
     assert_eq!(code, 2);
 }
+
+/// `continue --model compass-gait` (issue 11, item 4): the reduced compass path continued in
+/// slope gives the branch that `--preset compass-gait` gives through the general engine (the
+/// same parameter steps, fixed points to 1e-9); `search-actuation --model` is refused with
+/// exit code 2, naming the flag: the reference walkers are passive.
+#[test]
+fn continue_on_the_reduced_compass_path_agrees_with_the_general_engine() {
+    let run = |model: &[&str], name: &str| {
+        let out = tmp(name);
+        let o = out.to_str().unwrap().to_string();
+        let mut args = vec![
+            "continue", "--param", "slope", "--to", "0.045", "--step", "0.004",
+        ];
+        args.extend([
+            "--min-step",
+            "1e-5",
+            "--max-step",
+            "0.005",
+            "--json",
+            "--out",
+            &o,
+        ]);
+        args.extend(model);
+        let (code, text, err) = biped(&args);
+        assert_eq!(code, 0, "{err}");
+        assert!(out.join("branch.csv").is_file());
+        let _ = std::fs::remove_dir_all(&out);
+        serde_json::from_str::<serde_json::Value>(text.trim()).unwrap()
+    };
+    let general = run(&["--preset", "compass-gait"], "cont-general");
+    let reduced = run(&["--model", "compass-gait"], "cont-reduced");
+    assert_eq!(general["end"]["end"], "reached");
+    assert_eq!(reduced["end"]["end"], "reached");
+    let (g, r) = (
+        general["points"].as_array().unwrap(),
+        reduced["points"].as_array().unwrap(),
+    );
+    assert!(g.len() >= 3);
+    assert_eq!(g.len(), r.len());
+    for (a, b) in g.iter().zip(r) {
+        assert_eq!(a["p"], b["p"]);
+        for (x, y) in a["z"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .zip(b["z"].as_array().unwrap())
+        {
+            let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
+            assert!((x - y).abs() < 1e-9, "{a} {b}");
+        }
+    }
+    let (code, _, err) = biped(&[
+        "search-actuation",
+        "--model",
+        "compass-gait",
+        "--gait",
+        "5",
+        "--out",
+        "x.toml",
+    ]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("--model compass-gait") && err.contains("passive"),
+        "{err}"
+    );
+}

@@ -32,8 +32,8 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::Serialize;
 
+use crate::foot_strike_map::{WalkerMap, WalkerMapOptions};
 use crate::newton::{find_fixed_point, NewtonOptions};
-use crate::walker_map::{WalkerMap, WalkerMapOptions};
 
 /// Steps simulated before Newton at each evaluation.
 pub const SETTLE_STEPS: usize = 6;

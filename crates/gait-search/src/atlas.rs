@@ -8,8 +8,10 @@
 //! Rows are independent of each other: they run in parallel (rayon), a [`Shard`] takes whole
 //! rows, and [`Atlas::merge`] joins shards into exactly the unsharded result, bit for bit. A
 //! sweep is the one-axis case: every point is its own row.
+//!
+//! The step map at each grid point comes from the spec's [`MapFactory`] (by default the
+//! general engine's foot-strike map, [`WalkerMapOptions`]).
 
-use std::collections::BTreeMap;
 use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -19,11 +21,12 @@ use serde::{Deserialize, Serialize};
 
 use crate::checkpoint::Provenance;
 use crate::continuation::{branch_point, solve_at, BranchPoint};
-use crate::grid::Shard;
+use crate::factory::MapFactory;
+use crate::foot_strike_map::WalkerMapOptions;
+use crate::grid::{MergeError, Shard, ShardedGrid};
 use crate::map::StepMap;
 use crate::newton::NewtonOptions;
-use crate::params::{set_with_ties, Tie};
-use crate::walker_map::{WalkerMap, WalkerMapOptions};
+use crate::params::{set_with_ties, ParamError, Tie};
 
 /// One axis of a grid: a field and its values.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -34,17 +37,18 @@ pub struct Axis {
     pub values: Vec<f64>,
 }
 
-/// What to compute.
+/// What to compute, and with which step map (`F`: a [`MapFactory`], by default the general
+/// engine's foot-strike map with these options).
 #[derive(Debug, Clone, PartialEq)]
-pub struct AtlasSpec {
+pub struct AtlasSpec<F = WalkerMapOptions> {
     /// One axis (a sweep) or two (rows along the first, columns along the second).
     pub axes: Vec<Axis>,
     /// Ties applied at every point.
     pub ties: Vec<Tie>,
     /// Newton options.
     pub newton: NewtonOptions,
-    /// Step-map options.
-    pub map: WalkerMapOptions,
+    /// How the step map of each grid point's configuration is built.
+    pub map: F,
     /// Steps simulated for the last seed.
     pub settle_steps: usize,
 }
@@ -101,18 +105,78 @@ pub struct Atlas {
     pub points: Vec<AtlasPoint>,
 }
 
-/// Why an atlas cannot be computed or merged.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+/// Why an atlas cannot be computed, merged, written or read.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum AtlasError {
-    /// A specification field is out of range.
+    /// Not 1 or 2 axes.
+    #[error("invalid atlas: {count} axes (1 or 2)")]
+    AxisCount {
+        /// How many were given.
+        count: usize,
+    },
+    /// An axis without values, or with a value that is not finite.
+    #[error("invalid atlas: axis `{path}` needs finite values")]
+    AxisValues {
+        /// The axis' field.
+        path: String,
+    },
+    /// An axis' field is not a numeric field of the configuration.
     #[error("invalid atlas: {0}")]
-    Spec(String),
+    Field(#[from] ParamError),
+    /// A checkpointed point is not a grid point of this run.
+    #[error(
+        "invalid atlas: checkpointed point {index} ({i}, {j}) at ({a}, {b}) is not a grid point of this run"
+    )]
+    StrayPoint {
+        /// Its row-major index.
+        index: usize,
+        /// Its row.
+        i: usize,
+        /// Its column.
+        j: usize,
+        /// Its first value.
+        a: f64,
+        /// Its second value.
+        b: f64,
+    },
+    /// A checkpointed point given twice, with different results.
+    #[error("invalid atlas: checkpointed point {index} given twice, with different results")]
+    PointTwice {
+        /// Its row-major index.
+        index: usize,
+    },
     /// Shards that do not fit together.
     #[error("cannot merge: {0}")]
-    Merge(String),
-    /// Files.
-    #[error("{0}")]
-    Io(String),
+    Merge(#[from] MergeError),
+    /// A file could not be read or written.
+    #[error("{}: {source}", .path.display())]
+    Io {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What failed.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A JSON file could not be read or written.
+    #[error("{}: {source}", .path.display())]
+    Json {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What failed.
+        #[source]
+        source: serde_json::Error,
+    },
+    /// A line of a CSV file is malformed.
+    #[error("{}: line {line}: malformed: {reason}", .path.display())]
+    Row {
+        /// The file.
+        path: std::path::PathBuf,
+        /// The line, 1-based.
+        line: usize,
+        /// What is wrong with it.
+        reason: String,
+    },
 }
 
 fn none_point(index: usize, i: usize, j: usize, a: f64, b: f64, note: String) -> AtlasPoint {
@@ -164,31 +228,31 @@ fn found_point(
 }
 
 /// The configuration at grid values `(a[, b])`.
-fn config_for(
+fn config_for<F>(
     base: &WalkerConfig,
-    spec: &AtlasSpec,
+    spec: &AtlasSpec<F>,
     a: f64,
     b: f64,
-) -> Result<WalkerConfig, String> {
+) -> Result<WalkerConfig, ParamError> {
     let mut values = vec![(spec.axes[0].path.clone(), a)];
     if let Some(ax) = spec.axes.get(1) {
         values.push((ax.path.clone(), b));
     }
     let mut c = base.clone();
-    set_with_ties(&mut c, &values, &spec.ties).map_err(|e| e.to_string())?;
+    set_with_ties(&mut c, &values, &spec.ties)?;
     Ok(c)
 }
 
 /// Seek the gait at one grid point from the seeds in order.
-fn seek(
+fn seek<F: MapFactory>(
     base: &WalkerConfig,
-    spec: &AtlasSpec,
+    spec: &AtlasSpec<F>,
     (index, i, j, a, b): (usize, usize, usize, f64, f64),
     neighbour: Option<&[f64]>,
 ) -> AtlasPoint {
     let cfg = match config_for(base, spec, a, b) {
         Ok(c) => c,
-        Err(e) => return none_point(index, i, j, a, b, e),
+        Err(e) => return none_point(index, i, j, a, b, e.to_string()),
     };
     let mut seeds: Vec<(&str, Vec<f64>)> = Vec::new();
     if let Some(z) = neighbour {
@@ -197,13 +261,13 @@ fn seek(
     seeds.push(("start", cfg.start.z.clone()));
     let mut last_err = String::from("no seed");
     for (name, z) in &seeds {
-        match solve_at(cfg.clone(), z, spec.map, &spec.newton) {
+        match solve_at(&cfg, z, &spec.map, &spec.newton) {
             Ok(fp) => return found_point(index, i, j, a, b, branch_point(a, &fp), name),
-            Err(e) => last_err = e,
+            Err(e) => last_err = e.to_string(),
         }
     }
     if spec.settle_steps > 0 {
-        if let Ok(map) = WalkerMap::with_options(cfg.clone(), spec.map) {
+        if let Ok(map) = spec.map.build(&cfg) {
             let mut z = cfg.start.z.clone();
             let mut ok = true;
             for _ in 0..spec.settle_steps {
@@ -217,11 +281,11 @@ fn seek(
                 }
             }
             if ok {
-                match solve_at(cfg, &z, spec.map, &spec.newton) {
+                match solve_at(&cfg, &z, &spec.map, &spec.newton) {
                     Ok(fp) => {
                         return found_point(index, i, j, a, b, branch_point(a, &fp), "simulation")
                     }
-                    Err(e) => last_err = e,
+                    Err(e) => last_err = e.to_string(),
                 }
             }
         }
@@ -231,30 +295,28 @@ fn seek(
 
 /// Check an atlas specification against its base configuration (1 or 2 axes of finite
 /// values, each a field of the configuration), as [`compute_atlas`] does before it starts.
-pub fn check_atlas(base: &WalkerConfig, spec: &AtlasSpec) -> Result<(), AtlasError> {
+pub fn check_atlas<F>(base: &WalkerConfig, spec: &AtlasSpec<F>) -> Result<(), AtlasError> {
     if spec.axes.is_empty() || spec.axes.len() > 2 {
-        return Err(AtlasError::Spec(format!(
-            "{} axes (1 or 2)",
-            spec.axes.len()
-        )));
+        return Err(AtlasError::AxisCount {
+            count: spec.axes.len(),
+        });
     }
     for ax in &spec.axes {
         if ax.values.is_empty() || ax.values.iter().any(|v| !v.is_finite()) {
-            return Err(AtlasError::Spec(format!(
-                "axis `{}` needs finite values",
-                ax.path
-            )));
+            return Err(AtlasError::AxisValues {
+                path: ax.path.clone(),
+            });
         }
-        crate::params::get(base, &ax.path).map_err(|e| AtlasError::Spec(e.to_string()))?;
+        crate::params::get(base, &ax.path)?;
     }
     Ok(())
 }
 
 /// Compute an atlas (or one shard of it: whole rows). `progress` gets the number of points
 /// done so far.
-pub fn compute_atlas(
+pub fn compute_atlas<F: MapFactory>(
     base: &WalkerConfig,
-    spec: &AtlasSpec,
+    spec: &AtlasSpec<F>,
     shard: Option<Shard>,
     progress: &(dyn Fn(usize) + Sync),
 ) -> Result<Atlas, AtlasError> {
@@ -268,9 +330,9 @@ pub fn compute_atlas(
 /// result is the same, bit for bit, as an uninterrupted run's. Points of a row left
 /// incomplete (a torn write) are dropped and the row recomputed; a point of `done` that is
 /// not a grid point of this shard is refused.
-pub fn compute_atlas_resuming(
+pub fn compute_atlas_resuming<F: MapFactory>(
     base: &WalkerConfig,
-    spec: &AtlasSpec,
+    spec: &AtlasSpec<F>,
     shard: Option<Shard>,
     done: Vec<AtlasPoint>,
     finished: &(dyn Fn(&[AtlasPoint]) + Sync),
@@ -294,19 +356,17 @@ pub fn compute_atlas_resuming(
                 p.a.to_bits() == a.to_bits() && p.b.to_bits() == b.to_bits()
             };
         if !fits {
-            return Err(AtlasError::Spec(format!(
-                "checkpointed point {} ({}, {}) at ({}, {}) is not a grid point of this run",
-                p.index, p.i, p.j, p.a, p.b
-            )));
+            return Err(AtlasError::StrayPoint {
+                index: p.index,
+                i: p.i,
+                j: p.j,
+                a: p.a,
+                b: p.b,
+            });
         }
         let (i, j) = (p.i, p.j);
         match &have[i][j] {
-            Some(old) if *old != p => {
-                return Err(AtlasError::Spec(format!(
-                    "checkpointed point {} given twice, with different results",
-                    p.index
-                )))
-            }
+            Some(old) if *old != p => return Err(AtlasError::PointTwice { index: p.index }),
             _ => have[i][j] = Some(p),
         }
     }
@@ -457,26 +517,41 @@ impl Atlas {
 
     /// Write `<name>.csv` and `<name>.json` into `dir`.
     pub fn write(&self, dir: &Path, name: &str) -> Result<(), AtlasError> {
-        let io = |p: &Path, e: String| AtlasError::Io(format!("{}: {e}", p.display()));
-        std::fs::create_dir_all(dir).map_err(|e| io(dir, e.to_string()))?;
+        let io = |p: &Path| {
+            let path = p.to_path_buf();
+            move |source| AtlasError::Io { path, source }
+        };
+        std::fs::create_dir_all(dir).map_err(io(dir))?;
         let csv = dir.join(format!("{name}.csv"));
-        std::fs::write(&csv, self.to_csv()).map_err(|e| io(&csv, e.to_string()))?;
+        std::fs::write(&csv, self.to_csv()).map_err(io(&csv))?;
         let json = dir.join(format!("{name}.json"));
-        let meta = serde_json::to_string_pretty(self).map_err(|e| AtlasError::Io(e.to_string()))?;
-        std::fs::write(&json, meta + "\n").map_err(|e| io(&json, e.to_string()))
+        let meta = serde_json::to_string_pretty(self).map_err(|source| AtlasError::Json {
+            path: json.clone(),
+            source,
+        })?;
+        std::fs::write(&json, meta + "\n").map_err(io(&json))
     }
 
     /// Read what [`Atlas::write`] wrote.
     pub fn read(dir: &Path, name: &str) -> Result<Atlas, AtlasError> {
-        let io = |p: &Path, e: String| AtlasError::Io(format!("{}: {e}", p.display()));
+        let io = |p: &Path| {
+            let path = p.to_path_buf();
+            move |source| AtlasError::Io { path, source }
+        };
         let json = dir.join(format!("{name}.json"));
-        let text = std::fs::read_to_string(&json).map_err(|e| io(&json, e.to_string()))?;
-        let mut atlas: Atlas = serde_json::from_str(&text).map_err(|e| io(&json, e.to_string()))?;
+        let text = std::fs::read_to_string(&json).map_err(io(&json))?;
+        let mut atlas: Atlas = serde_json::from_str(&text).map_err(|source| AtlasError::Json {
+            path: json.clone(),
+            source,
+        })?;
         let csv = dir.join(format!("{name}.csv"));
-        let text = std::fs::read_to_string(&csv).map_err(|e| io(&csv, e.to_string()))?;
+        let text = std::fs::read_to_string(&csv).map_err(io(&csv))?;
         for (n, line) in text.lines().enumerate().skip(1) {
-            let p =
-                parse_row(line).map_err(|e| io(&csv, format!("line {}: malformed: {e}", n + 1)))?;
+            let p = parse_row(line).map_err(|reason| AtlasError::Row {
+                path: csv.clone(),
+                line: n + 1,
+                reason,
+            })?;
             atlas.points.push(p);
         }
         Ok(atlas)
@@ -498,78 +573,49 @@ impl Atlas {
     /// and provenance (the same run), the same shard count, each shard once and none missing,
     /// each point a grid point of its own shard's rows.
     pub fn merge_labelled(parts: Vec<(String, Atlas)>) -> Result<Atlas, AtlasError> {
-        let (first_label, first) = parts
-            .first()
-            .ok_or_else(|| AtlasError::Merge("nothing to merge".into()))?
-            .clone();
-        let n = first.shard.map_or(1, |s| s.n);
-        let mut seen: BTreeMap<usize, String> = BTreeMap::new();
-        let rows = first.axes.first().map_or(0, |a| a.values.len());
-        let cols = first.axes.get(1).map_or(1, |a| a.values.len());
-        let mut points = Vec::new();
-        for (label, p) in parts {
-            let bad = |what: String| Err(AtlasError::Merge(format!("{label}: {what}")));
-            if p.axes != first.axes || p.ties != first.ties {
-                return bad(format!("another grid than {first_label}'s"));
-            }
-            if p.provenance != first.provenance {
-                let name = |q: &Option<Provenance>| {
-                    q.as_ref()
-                        .map_or("unknown".to_string(), |q| format!("{} {}", q.kind, q.spec))
-                };
-                return bad(format!(
-                    "from another run (spec {}) than {first_label} (spec {})",
-                    name(&p.provenance),
-                    name(&first.provenance)
-                ));
-            }
-            let shard = match p.shard {
-                Some(s) if s.n == n && (1..=n).contains(&s.k) => s,
-                None if n == 1 => Shard { k: 1, n: 1 },
-                _ => {
-                    return bad(format!(
-                        "shard {} where {first_label} is one of {n}",
-                        p.shard
-                            .map_or("none (a whole grid)".into(), |s| s.to_string())
-                    ))
-                }
-            };
-            if let Some(other) = seen.get(&shard.k) {
-                return bad(format!("shard {shard} given twice (also {other})"));
-            }
-            seen.insert(shard.k, label.clone());
-            for q in &p.points {
-                let fits = q.i < rows
-                    && q.j < cols
-                    && q.index == q.i * cols + q.j
-                    && shard.owns(q.i)
-                    && q.a.to_bits() == first.axes[0].values[q.i].to_bits()
-                    && q.b.to_bits()
-                        == first.axes.get(1).map_or(q.a, |ax| ax.values[q.j]).to_bits();
-                if !fits {
-                    return bad(format!(
-                        "point {} ({}, {}) at ({}, {}) is not a grid point of shard {shard}",
-                        q.index, q.i, q.j, q.a, q.b
-                    ));
-                }
-            }
-            points.extend(p.points);
-        }
-        if let Some(k) = (1..=n).find(|k| !seen.contains_key(k)) {
-            return Err(AtlasError::Merge(format!("shard {k}/{n} is missing")));
-        }
-        points.sort_by_key(|p| p.index);
-        let total = first.axes.iter().map(|a| a.values.len()).product::<usize>();
-        if points.len() != total || points.iter().enumerate().any(|(i, p)| p.index != i) {
-            return Err(AtlasError::Merge(
-                "the shards do not cover the grid exactly once".into(),
-            ));
-        }
-        Ok(Atlas {
+        Ok(crate::grid::merge_labelled(parts)?)
+    }
+}
+
+impl ShardedGrid for Atlas {
+    type Item = AtlasPoint;
+    const ITEM: &'static str = "point";
+    const WHAT: &'static str = "grid";
+
+    fn shard(&self) -> Option<Shard> {
+        self.shard
+    }
+    fn provenance(&self) -> &Option<Provenance> {
+        &self.provenance
+    }
+    fn same_grid(&self, other: &Self) -> bool {
+        self.axes == other.axes && self.ties == other.ties
+    }
+    fn len(&self) -> usize {
+        self.axes.iter().map(|a| a.values.len()).product::<usize>()
+    }
+    fn coords(q: &AtlasPoint) -> (usize, usize, usize, f64, f64) {
+        (q.index, q.i, q.j, q.a, q.b)
+    }
+    fn fits(&self, q: &AtlasPoint, shard: Shard) -> bool {
+        let rows = self.axes.first().map_or(0, |a| a.values.len());
+        let cols = self.axes.get(1).map_or(1, |a| a.values.len());
+        q.i < rows
+            && q.j < cols
+            && q.index == q.i * cols + q.j
+            && shard.owns(q.i)
+            && q.a.to_bits() == self.axes[0].values[q.i].to_bits()
+            && q.b.to_bits() == self.axes.get(1).map_or(q.a, |ax| ax.values[q.j]).to_bits()
+    }
+    fn take_items(&mut self) -> Vec<AtlasPoint> {
+        std::mem::take(&mut self.points)
+    }
+    fn whole(self, points: Vec<AtlasPoint>) -> Self {
+        Atlas {
             shard: None,
             points,
-            ..first
-        })
+            ..self
+        }
     }
 }
 

@@ -17,7 +17,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::checkpoint::Provenance;
-use crate::grid::{linspace, Shard};
+use crate::grid::{linspace, linspace_at, MergeError, Shard, ShardedGrid};
 use crate::map::StepMap;
 
 /// What to compute.
@@ -104,53 +104,146 @@ pub struct Basin {
     pub cells: Vec<Cell>,
 }
 
-/// Why a basin cannot be computed or merged.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+/// Why a basin cannot be computed, merged, written or read.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum BasinError {
-    /// A specification field is out of range.
-    #[error("invalid basin specification: {0}")]
-    Spec(String),
+    /// The fixed point's length is not the map's dimension.
+    #[error("invalid basin specification: z* has {got} coordinates, the map {dim}")]
+    ZStar {
+        /// Coordinates of `z*`.
+        got: usize,
+        /// The map's dimension.
+        dim: usize,
+    },
+    /// The axes are not two different coordinates of the map.
+    #[error(
+        "invalid basin specification: axes {axes:?} must be two different indices below {dim}"
+    )]
+    Axes {
+        /// The axes given.
+        axes: [usize; 2],
+        /// The map's dimension.
+        dim: usize,
+    },
+    /// A range that is not finite and increasing.
+    #[error("invalid basin specification: range {lo} .. {hi} of axis {axis}")]
+    Range {
+        /// Which axis (0 or 1).
+        axis: usize,
+        /// Its lower end.
+        lo: f64,
+        /// Its upper end.
+        hi: f64,
+    },
+    /// An axis with no grid points or more than 100000.
+    #[error("invalid basin specification: {n} grid points on axis {axis}")]
+    Points {
+        /// Which axis (0 or 1).
+        axis: usize,
+        /// Its grid points.
+        n: usize,
+    },
+    /// `max_steps` is 0.
+    #[error("invalid basin specification: max_steps must be at least 1")]
+    MaxSteps,
+    /// The convergence tolerance is not positive and finite.
+    #[error("invalid basin specification: tol = {tol}")]
+    Tol {
+        /// The tolerance given.
+        tol: f64,
+    },
+    /// A checkpointed cell is not a grid point of this run.
+    #[error(
+        "invalid basin specification: checkpointed cell {index} ({i}, {j}) at ({a}, {b}) is not a grid point of this run"
+    )]
+    StrayCell {
+        /// Its row-major index.
+        index: usize,
+        /// Its row.
+        i: usize,
+        /// Its column.
+        j: usize,
+        /// Its first coordinate.
+        a: f64,
+        /// Its second coordinate.
+        b: f64,
+    },
+    /// A checkpointed cell given twice, with different outcomes.
+    #[error("invalid basin specification: checkpointed cell {index} given twice, with different outcomes")]
+    CellTwice {
+        /// Its row-major index.
+        index: usize,
+    },
     /// Shard outputs that do not fit together.
     #[error("cannot merge: {0}")]
-    Merge(String),
-    /// Reading or writing files.
-    #[error("{0}")]
-    Io(String),
+    Merge(#[from] MergeError),
+    /// A file could not be read or written.
+    #[error("{}: {source}", .path.display())]
+    Io {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What failed.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A JSON file could not be read or written.
+    #[error("{}: {source}", .path.display())]
+    Json {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What failed.
+        #[source]
+        source: serde_json::Error,
+    },
+    /// A line of a CSV file is malformed.
+    #[error("{}: line {line}: malformed: {reason}", .path.display())]
+    Row {
+        /// The file.
+        path: std::path::PathBuf,
+        /// The line, 1-based.
+        line: usize,
+        /// What is wrong with it.
+        reason: String,
+    },
 }
 
 impl BasinSpec {
     /// Check the specification for a map of `dim` coordinates and its fixed point, as
     /// [`compute_basin`] does before it starts.
     pub fn validate(&self, dim: usize, z_star: &[f64]) -> Result<(), BasinError> {
-        let bad = |s: String| Err(BasinError::Spec(s));
         if z_star.len() != dim {
-            return bad(format!(
-                "z* has {} coordinates, the map {dim}",
-                z_star.len()
-            ));
+            return Err(BasinError::ZStar {
+                got: z_star.len(),
+                dim,
+            });
         }
         if self.axes[0] >= dim || self.axes[1] >= dim || self.axes[0] == self.axes[1] {
-            return bad(format!(
-                "axes {:?} must be two different indices below {dim}",
-                self.axes
-            ));
+            return Err(BasinError::Axes {
+                axes: self.axes,
+                dim,
+            });
         }
         for k in 0..2 {
             if !(self.lo[k].is_finite() && self.hi[k].is_finite() && self.lo[k] <= self.hi[k]) {
-                return bad(format!(
-                    "range {} .. {} of axis {k}",
-                    self.lo[k], self.hi[k]
-                ));
+                return Err(BasinError::Range {
+                    axis: k,
+                    lo: self.lo[k],
+                    hi: self.hi[k],
+                });
             }
             if self.n[k] == 0 || self.n[k] > 100_000 {
-                return bad(format!("{} grid points on axis {k}", self.n[k]));
+                return Err(BasinError::Points {
+                    axis: k,
+                    n: self.n[k],
+                });
             }
         }
         if self.max_steps == 0 {
-            return bad("max_steps must be at least 1".into());
+            return Err(BasinError::MaxSteps);
         }
         if !(self.tol.is_finite() && self.tol > 0.0) {
-            return bad(format!("tol = {}", self.tol));
+            return Err(BasinError::Tol { tol: self.tol });
         }
         Ok(())
     }
@@ -238,18 +331,16 @@ pub fn compute_basin_resuming<M: StepMap + ?Sized>(
             c.i == i && c.j == j && c.a.to_bits() == a.to_bits() && c.b.to_bits() == b.to_bits()
         };
         if !fits {
-            return Err(BasinError::Spec(format!(
-                "checkpointed cell {} ({}, {}) at ({}, {}) is not a grid point of this run",
-                c.index, c.i, c.j, c.a, c.b
-            )));
+            return Err(BasinError::StrayCell {
+                index: c.index,
+                i: c.i,
+                j: c.j,
+                a: c.a,
+                b: c.b,
+            });
         }
         match have.get(&c.index) {
-            Some(old) if *old != c => {
-                return Err(BasinError::Spec(format!(
-                    "checkpointed cell {} given twice, with different outcomes",
-                    c.index
-                )))
-            }
+            Some(old) if *old != c => return Err(BasinError::CellTwice { index: c.index }),
             _ => {
                 have.insert(c.index, c);
             }
@@ -442,26 +533,41 @@ impl Basin {
 
     /// Write `basin.csv` and `basin.json` (the metadata) into `dir`.
     pub fn write(&self, dir: &Path) -> Result<(), BasinError> {
-        let io = |p: &Path, e: std::io::Error| BasinError::Io(format!("{}: {e}", p.display()));
-        std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
+        let io = |p: &Path| {
+            let path = p.to_path_buf();
+            move |source| BasinError::Io { path, source }
+        };
+        std::fs::create_dir_all(dir).map_err(io(dir))?;
         let csv = dir.join("basin.csv");
-        std::fs::write(&csv, self.to_csv()).map_err(|e| io(&csv, e))?;
+        std::fs::write(&csv, self.to_csv()).map_err(io(&csv))?;
         let json = dir.join("basin.json");
-        let meta = serde_json::to_string_pretty(self).map_err(|e| BasinError::Io(e.to_string()))?;
-        std::fs::write(&json, meta + "\n").map_err(|e| io(&json, e))
+        let meta = serde_json::to_string_pretty(self).map_err(|source| BasinError::Json {
+            path: json.clone(),
+            source,
+        })?;
+        std::fs::write(&json, meta + "\n").map_err(io(&json))
     }
 
     /// Read what [`Basin::write`] wrote.
     pub fn read(dir: &Path) -> Result<Basin, BasinError> {
-        let io = |p: &Path, e: String| BasinError::Io(format!("{}: {e}", p.display()));
+        let io = |p: &Path| {
+            let path = p.to_path_buf();
+            move |source| BasinError::Io { path, source }
+        };
         let json = dir.join("basin.json");
-        let text = std::fs::read_to_string(&json).map_err(|e| io(&json, e.to_string()))?;
-        let mut b: Basin = serde_json::from_str(&text).map_err(|e| io(&json, e.to_string()))?;
+        let text = std::fs::read_to_string(&json).map_err(io(&json))?;
+        let mut b: Basin = serde_json::from_str(&text).map_err(|source| BasinError::Json {
+            path: json.clone(),
+            source,
+        })?;
         let csv = dir.join("basin.csv");
-        let text = std::fs::read_to_string(&csv).map_err(|e| io(&csv, e.to_string()))?;
+        let text = std::fs::read_to_string(&csv).map_err(io(&csv))?;
         for (n, line) in text.lines().enumerate().skip(1) {
-            let cell =
-                parse_row(line).map_err(|e| io(&csv, format!("line {}: malformed: {e}", n + 1)))?;
+            let cell = parse_row(line).map_err(|reason| BasinError::Row {
+                path: csv.clone(),
+                line: n + 1,
+                reason,
+            })?;
             b.cells.push(cell);
         }
         Ok(b)
@@ -485,83 +591,52 @@ impl Basin {
     /// shard count, each shard once and none missing, and each cell a grid point of its own
     /// shard (index, `i`, `j` and coordinates).
     pub fn merge_labelled(parts: Vec<(String, Basin)>) -> Result<Basin, BasinError> {
-        let (first_label, first) = parts
-            .first()
-            .ok_or_else(|| BasinError::Merge("nothing to merge".into()))?
-            .clone();
-        first
-            .spec
-            .validate(first.names.len(), &first.z_star)
-            .map_err(|e| BasinError::Merge(format!("{first_label}: {e}")))?;
-        let n = first.shard.map_or(1, |s| s.n);
-        let mut seen: BTreeMap<usize, String> = BTreeMap::new();
-        let va = linspace(first.spec.lo[0], first.spec.hi[0], first.spec.n[0]);
-        let vb = linspace(first.spec.lo[1], first.spec.hi[1], first.spec.n[1]);
-        let mut cells = Vec::new();
-        for (label, p) in parts {
-            let bad = |what: String| Err(BasinError::Merge(format!("{label}: {what}")));
-            if p.spec != first.spec || p.z_star != first.z_star || p.names != first.names {
-                return bad(format!(
-                    "another specification or fixed point than {first_label}'s"
-                ));
-            }
-            if p.provenance != first.provenance {
-                let name = |q: &Option<Provenance>| {
-                    q.as_ref()
-                        .map_or("unknown".to_string(), |q| format!("{} {}", q.kind, q.spec))
-                };
-                return bad(format!(
-                    "from another run (spec {}) than {first_label} (spec {})",
-                    name(&p.provenance),
-                    name(&first.provenance)
-                ));
-            }
-            let shard = match p.shard {
-                Some(s) if s.n == n && (1..=n).contains(&s.k) => s,
-                None if n == 1 => Shard { k: 1, n: 1 },
-                _ => {
-                    return bad(format!(
-                        "shard {} where {first_label} is one of {n}",
-                        p.shard
-                            .map_or("none (a whole grid)".into(), |s| s.to_string())
-                    ))
-                }
-            };
-            if let Some(other) = seen.get(&shard.k) {
-                return bad(format!("shard {shard} given twice (also {other})"));
-            }
-            seen.insert(shard.k, label.clone());
-            for c in &p.cells {
-                let fits = c.index < first.spec.len()
-                    && shard.owns(c.index)
-                    && c.i == c.index / first.spec.n[1]
-                    && c.j == c.index % first.spec.n[1]
-                    && c.a.to_bits() == va[c.i].to_bits()
-                    && c.b.to_bits() == vb[c.j].to_bits();
-                if !fits {
-                    return bad(format!(
-                        "cell {} ({}, {}) at ({}, {}) is not a grid point of shard {shard}",
-                        c.index, c.i, c.j, c.a, c.b
-                    ));
-                }
-            }
-            cells.extend(p.cells);
-        }
-        if let Some(k) = (1..=n).find(|k| !seen.contains_key(k)) {
-            return Err(BasinError::Merge(format!("shard {k}/{n} is missing")));
-        }
-        cells.sort_by_key(|c| c.index);
-        let complete =
-            cells.len() == first.spec.len() && cells.iter().enumerate().all(|(i, c)| c.index == i);
-        if !complete {
-            return Err(BasinError::Merge(
-                "the shards do not cover the grid exactly once".into(),
-            ));
-        }
-        Ok(Basin {
+        Ok(crate::grid::merge_labelled(parts)?)
+    }
+}
+
+impl ShardedGrid for Basin {
+    type Item = Cell;
+    const ITEM: &'static str = "cell";
+    const WHAT: &'static str = "specification or fixed point";
+
+    fn shard(&self) -> Option<Shard> {
+        self.shard
+    }
+    fn provenance(&self) -> &Option<Provenance> {
+        &self.provenance
+    }
+    fn same_grid(&self, other: &Self) -> bool {
+        self.spec == other.spec && self.z_star == other.z_star && self.names == other.names
+    }
+    fn check(&self) -> Result<(), String> {
+        self.spec
+            .validate(self.names.len(), &self.z_star)
+            .map_err(|e| e.to_string())
+    }
+    fn len(&self) -> usize {
+        self.spec.len()
+    }
+    fn coords(c: &Cell) -> (usize, usize, usize, f64, f64) {
+        (c.index, c.i, c.j, c.a, c.b)
+    }
+    fn fits(&self, c: &Cell, shard: Shard) -> bool {
+        let spec = &self.spec;
+        c.index < spec.len()
+            && shard.owns(c.index)
+            && c.i == c.index / spec.n[1]
+            && c.j == c.index % spec.n[1]
+            && c.a.to_bits() == linspace_at(spec.lo[0], spec.hi[0], spec.n[0], c.i).to_bits()
+            && c.b.to_bits() == linspace_at(spec.lo[1], spec.hi[1], spec.n[1], c.j).to_bits()
+    }
+    fn take_items(&mut self) -> Vec<Cell> {
+        std::mem::take(&mut self.cells)
+    }
+    fn whole(self, cells: Vec<Cell>) -> Self {
+        Basin {
             shard: None,
             cells,
-            ..first
-        })
+            ..self
+        }
     }
 }

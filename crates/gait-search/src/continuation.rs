@@ -1,6 +1,10 @@
 //! Natural-parameter continuation of a fixed point along one configuration field (with ties),
 //! e.g. `ankle.k_a` from 10 to 70 with `ankle.k_b = 1.8 * ankle.k_a` (paper section 4.1).
 //!
+//! The step map at each parameter value comes from the spec's [`MapFactory`]: the general
+//! engine's foot-strike map ([`crate::WalkerMapOptions`], the default), the compass gait's
+//! reduced path ([`crate::CompassMapOptions`]), or any other.
+//!
 //! From a converged point `(p_k, z_k)` the next parameter is `p_k + h` (towards the target);
 //! the secant predictor `z = z_k + (z_k - z_{k-1}) (p - p_k) / (p_k - p_{k-1})` (the previous
 //! point alone at the start) seeds Newton shooting at fixed `p` ([`crate::find_fixed_point`]).
@@ -15,14 +19,16 @@
 use contact_phases::WalkerConfig;
 use serde::Serialize;
 
+use crate::factory::{BuildError, MapFactory};
 use crate::floquet::Multiplier;
+use crate::foot_strike_map::WalkerMapOptions;
 use crate::newton::{find_fixed_point, FixedPoint, NewtonError, NewtonOptions};
 use crate::params::{get, set_with_ties, ParamError, Tie};
-use crate::walker_map::{WalkerMap, WalkerMapOptions};
 
-/// What to continue.
+/// What to continue, and with which step map (`F`: a [`MapFactory`], by default the general
+/// engine's foot-strike map with these options).
 #[derive(Debug, Clone, PartialEq)]
-pub struct ContinuationSpec {
+pub struct ContinuationSpec<F = WalkerMapOptions> {
     /// The field varied (a path, see [`crate::params`]).
     pub param: String,
     /// Fields tied to it (or to others), applied after each change.
@@ -39,8 +45,26 @@ pub struct ContinuationSpec {
     pub max_points: usize,
     /// Newton options of the corrector.
     pub newton: NewtonOptions,
-    /// Step-map options (tolerances, section).
-    pub map: WalkerMapOptions,
+    /// How the step map of each configuration is built (for [`WalkerMapOptions`]: its
+    /// tolerances and section).
+    pub map: F,
+}
+
+impl<F> ContinuationSpec<F> {
+    /// The same specification with another step map.
+    pub fn with_map<G>(&self, map: G) -> ContinuationSpec<G> {
+        ContinuationSpec {
+            param: self.param.clone(),
+            ties: self.ties.clone(),
+            to: self.to,
+            step: self.step,
+            min_step: self.min_step,
+            max_step: self.max_step,
+            max_points: self.max_points,
+            newton: self.newton,
+            map,
+        }
+    }
 }
 
 /// One point of a branch.
@@ -115,15 +139,46 @@ pub enum ContinuationError {
     /// A parameter path or tie is wrong, or the configuration invalid.
     #[error(transparent)]
     Param(#[from] ParamError),
-    /// A specification field is out of range.
-    #[error("invalid continuation: {0}")]
-    Spec(String),
+    /// The parameter steps are not `0 < min_step <= max_step` (all finite).
+    #[error(
+        "invalid continuation: steps must satisfy 0 < min_step ({min_step}) <= max_step ({max_step}), step = {step}"
+    )]
+    Steps {
+        /// The first step.
+        step: f64,
+        /// The smallest step.
+        min_step: f64,
+        /// The largest step.
+        max_step: f64,
+    },
+    /// The target is not finite, or `max_points` is 0.
+    #[error("invalid continuation: target and max_points")]
+    Target {
+        /// The value to reach.
+        to: f64,
+        /// Most points on the branch.
+        max_points: usize,
+    },
     /// No fixed point at the start.
     #[error("no fixed point at the start: {0}")]
     Start(NewtonError),
-    /// The walker cannot be built.
-    #[error("{0}")]
-    Walker(String),
+    /// The step map of the start configuration cannot be built.
+    #[error(transparent)]
+    Walker(#[from] BuildError),
+}
+
+/// Why no fixed point was found at one configuration ([`solve_at`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SolveError {
+    /// The configuration at this parameter value is invalid.
+    #[error(transparent)]
+    Param(#[from] ParamError),
+    /// Its step map cannot be built.
+    #[error(transparent)]
+    Build(#[from] BuildError),
+    /// Newton did not converge.
+    #[error(transparent)]
+    Newton(#[from] NewtonError),
 }
 
 /// The configuration at parameter value `p` (ties applied).
@@ -138,15 +193,15 @@ pub fn config_at(
     Ok(c)
 }
 
-/// Solve for the fixed point of `config` from `guess`.
-pub fn solve_at(
-    config: WalkerConfig,
+/// Solve for the fixed point of `config` (its map built by `factory`) from `guess`.
+pub fn solve_at<F: MapFactory>(
+    config: &WalkerConfig,
     guess: &[f64],
-    map_opts: WalkerMapOptions,
+    factory: &F,
     newton: &NewtonOptions,
-) -> Result<FixedPoint, String> {
-    let map = WalkerMap::with_options(config, map_opts).map_err(|e| e.to_string())?;
-    find_fixed_point(&map, guess, newton).map_err(|e| e.to_string())
+) -> Result<FixedPoint, SolveError> {
+    let map = factory.build(config)?;
+    Ok(find_fixed_point(&map, guess, newton)?)
 }
 
 /// A branch point from a converged fixed point.
@@ -173,27 +228,30 @@ pub fn branch_point(p: f64, fp: &FixedPoint) -> BranchPoint {
 }
 
 /// Continue the fixed point near `z0` of `base` along `spec.param`.
-pub fn continue_branch(
+pub fn continue_branch<F: MapFactory>(
     base: &WalkerConfig,
     z0: &[f64],
-    spec: &ContinuationSpec,
+    spec: &ContinuationSpec<F>,
     progress: &dyn Fn(&BranchPoint),
 ) -> Result<Branch, ContinuationError> {
     let ok = |v: f64| v.is_finite() && v > 0.0;
     if !(ok(spec.step) && ok(spec.min_step) && ok(spec.max_step) && spec.min_step <= spec.max_step)
     {
-        return Err(ContinuationError::Spec(format!(
-            "steps must satisfy 0 < min_step ({}) <= max_step ({}), step = {}",
-            spec.min_step, spec.max_step, spec.step
-        )));
+        return Err(ContinuationError::Steps {
+            step: spec.step,
+            min_step: spec.min_step,
+            max_step: spec.max_step,
+        });
     }
     if !spec.to.is_finite() || spec.max_points == 0 {
-        return Err(ContinuationError::Spec("target and max_points".into()));
+        return Err(ContinuationError::Target {
+            to: spec.to,
+            max_points: spec.max_points,
+        });
     }
     let p0 = get(base, &spec.param)?;
     let c0 = config_at(base, &spec.param, &spec.ties, p0)?;
-    let map = WalkerMap::with_options(c0, spec.map)
-        .map_err(|e| ContinuationError::Walker(e.to_string()))?;
+    let map = spec.map.build(&c0)?;
     let fp0 = find_fixed_point(&map, z0, &spec.newton).map_err(ContinuationError::Start)?;
     let first = branch_point(p0, &fp0);
     progress(&first);
@@ -227,8 +285,8 @@ pub fn continue_branch(
             }
         };
         let attempt = config_at(base, &spec.param, &spec.ties, p)
-            .map_err(|e| e.to_string())
-            .and_then(|c| solve_at(c, &guess, spec.map, &spec.newton));
+            .map_err(SolveError::from)
+            .and_then(|c| solve_at(&c, &guess, &spec.map, &spec.newton));
         match attempt {
             Ok(fp) => {
                 let bp = branch_point(p, &fp);
@@ -263,7 +321,10 @@ pub fn continue_branch(
                             multiplier: fold,
                         };
                     }
-                    break BranchEnd::Stuck { p: last.p, reason };
+                    break BranchEnd::Stuck {
+                        p: last.p,
+                        reason: reason.to_string(),
+                    };
                 }
             }
         }

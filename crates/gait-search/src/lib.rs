@@ -11,12 +11,18 @@
 //! Main types:
 //! - [`StepMap`], [`MapStep`], [`MapFailure`] ([`map`]): the abstraction everything else uses.
 //!   A walker that falls is a [`MapFailure`] value, not a program error;
-//! - [`WalkerMap`] ([`walker_map`]): the foot-strike step map of a `contact-phases`
+//! - [`WalkerMap`] ([`foot_strike_map`]): the foot-strike step map of a `contact-phases`
 //!   [`Simulator`](contact_phases::Simulator), e.g. the compass gait or the seven-link gaits;
+//! - [`SectionMap`] ([`general_section_map`]): the same walker's step map at its knee-lock or
+//!   heel-strike section, in general minimal coordinates;
 //! - [`CompassGait`] ([`compass`]): the compass gait's fast path in reduced coordinates,
 //!   the same step map as its [`WalkerMap`] at a tenth of the cost;
 //! - [`SimplestWalker`] ([`simplest`]): Garcia, Chatterjee, Ruina & Coleman's (1998) simplest
 //!   walking model as its own hybrid system, the reference the rest is validated against;
+//! - [`MapFactory`] ([`factory`]): how the searches over configurations (continuation,
+//!   atlases, sweeps, summaries) build a step map at each configuration: [`WalkerMapOptions`]
+//!   builds a [`WalkerMap`], [`CompassMapOptions`] a [`CompassGait`], and any closure
+//!   `Fn(&WalkerConfig) -> Result<M, BuildError>` whatever map it returns;
 //! - [`find_fixed_point`], [`NewtonOptions`], [`FixedPoint`], [`NewtonError`] ([`newton`]):
 //!   damped Newton with central-difference Jacobians;
 //! - [`floquet()`], [`Floquet`], [`Multiplier`] ([`floquet`](mod@floquet));
@@ -53,22 +59,24 @@ pub mod basin;
 pub mod checkpoint;
 pub mod compass;
 pub mod continuation;
+pub mod factory;
 pub mod floquet;
+pub mod foot_strike_map;
+pub mod general_section_map;
 pub mod grid;
 pub mod map;
 pub mod newton;
 pub mod params;
-pub mod section_map;
 pub mod simplest;
 pub mod summary;
-pub mod walker_map;
 
 pub use compass::{CompassError, CompassGait, CompassOptions, CompassParams, CompassStep};
+pub use factory::{BuildError, CompassMapOptions, MapFactory};
 pub use floquet::{floquet, Floquet, FloquetError, Multiplier};
+pub use foot_strike_map::{WalkerMap, WalkerMapOptions};
+pub use general_section_map::SectionMap;
 pub use map::{check_section, MapFailure, MapStep, StepMap};
 pub use newton::{
     difference_jacobian, find_fixed_point, FixedPoint, NewtonError, NewtonOptions, Stage,
 };
-pub use section_map::SectionMap;
 pub use simplest::{SimplestError, SimplestOptions, SimplestStep, SimplestWalker};
-pub use walker_map::{WalkerMap, WalkerMapOptions};

@@ -38,6 +38,18 @@ impl<M: StepMap + ?Sized> StepMap for &M {
     }
 }
 
+impl<M: StepMap + ?Sized> StepMap for Box<M> {
+    fn dim(&self) -> usize {
+        (**self).dim()
+    }
+    fn names(&self) -> Vec<String> {
+        (**self).names()
+    }
+    fn apply(&self, z: &[f64]) -> Result<MapStep, MapFailure> {
+        (**self).apply(z)
+    }
+}
+
 /// The result of one successful step.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct MapStep {

@@ -1,34 +1,34 @@
 //! A gait at a glance: the fixed point of a configuration's foot-strike step map (Newton from
 //! its `[start]`), its multipliers, label sequence, velocity, step length and specific
 //! resistance. What the `gaitN` examples print and the reproduction report tabulates.
+//!
+//! [`summarize`] uses the general engine's foot-strike map; [`summarize_with`] any
+//! [`MapFactory`] (e.g. [`crate::CompassMapOptions`], the compass gait's reduced path, whose
+//! steps carry no label sequence: its gait is `other` and its sequences are empty).
 
 use std::fmt;
 
 use contact_phases::WalkerConfig;
 use serde::Serialize;
 
-use contact_phases::PhaseError;
-
+use crate::factory::{BuildError, MapFactory};
 use crate::floquet::{FloquetError, Multiplier};
+use crate::foot_strike_map::WalkerMapOptions;
 use crate::map::StepMap;
 use crate::newton::{find_fixed_point, NewtonError, NewtonOptions};
-use crate::walker_map::WalkerMap;
 
 /// Why a configuration has no [`GaitSummary`].
 #[derive(Debug, thiserror::Error)]
 pub enum SummaryError {
-    /// The configuration gives no simulator.
+    /// The configuration gives no step map.
     #[error(transparent)]
-    Config(#[from] PhaseError),
+    Config(#[from] BuildError),
     /// Newton found no fixed point from the configuration's start.
     #[error(transparent)]
     Newton(#[from] NewtonError),
     /// The multipliers could not be computed.
     #[error("Floquet multipliers: {0}")]
     Floquet(#[from] FloquetError),
-    /// The step map returned no step record (a map that is not a walker's).
-    #[error("the step map gave no step record")]
-    NoRecord,
 }
 
 /// The period-one gait of a configuration.
@@ -68,27 +68,36 @@ pub struct GaitSummary {
     pub iterations: usize,
 }
 
-/// Find and describe the gait of `config` (Newton from its start state, default options).
+/// Find and describe the gait of `config` (Newton from its start state, default options) on
+/// the general engine's foot-strike map.
 pub fn summarize(config: &WalkerConfig) -> Result<GaitSummary, SummaryError> {
-    let map = WalkerMap::new(config.clone())?;
+    summarize_with(&WalkerMapOptions::default(), config)
+}
+
+/// [`summarize`] on the step map that `factory` builds.
+pub fn summarize_with<F: MapFactory>(
+    factory: &F,
+    config: &WalkerConfig,
+) -> Result<GaitSummary, SummaryError> {
+    let map = factory.build(config)?;
     let fp = find_fixed_point(&map, &config.start.z, &NewtonOptions::default())?;
     let fl = fp.floquet()?;
-    let rec = fp.step.record.as_ref().ok_or(SummaryError::NoRecord)?;
+    let rec = fp.step.record.as_ref();
     Ok(GaitSummary {
         names: map.names(),
         z: fp.z.clone(),
         multipliers: fl.multipliers.clone(),
         max_multiplier: fl.dominant_modulus,
         stable: fl.stable,
-        gait: rec.gait.gait,
-        gait_name: rec.gait.name.clone(),
-        exact: rec.gait.exact,
-        sequence: rec.gait.sequence.clone(),
-        raw_sequence: rec.sequence.clone(),
+        gait: rec.and_then(|r| r.gait.gait),
+        gait_name: rec.map_or_else(|| "other".into(), |r| r.gait.name.clone()),
+        exact: rec.is_none_or(|r| r.gait.exact),
+        sequence: rec.map(|r| r.gait.sequence.clone()).unwrap_or_default(),
+        raw_sequence: rec.map(|r| r.sequence.clone()).unwrap_or_default(),
         step_length: fp.step.step_length,
         step_time: fp.step.step_time,
         velocity: fp.step.step_length / fp.step.step_time,
-        specific_resistance: rec.specific_resistance,
+        specific_resistance: rec.and_then(|r| r.specific_resistance),
         residual: fp.residual,
         iterations: fp.iterations,
     })
