@@ -83,13 +83,50 @@ pub fn set(config: &mut WalkerConfig, path: &str, value: f64) -> Result<(), Para
     set_many(config, &[(path.to_string(), value)])
 }
 
-/// Set several fields at once, then validate.
+/// Set several fields at once, then validate. A configuration that validation refuses is
+/// blamed on the field that fails: the one the validation error names if it is among
+/// `values`, else the first of `values` whose setting (after those before it) gives an
+/// invalid configuration.
 pub fn set_many(config: &mut WalkerConfig, values: &[(String, f64)]) -> Result<(), ParamError> {
-    let mut v = serde_json::to_value(&*config).map_err(|_| ParamError::NoSuchField {
+    let original = serde_json::to_value(&*config).map_err(|_| ParamError::NoSuchField {
         path: String::new(),
     })?;
+    let mut v = original.clone();
+    put(&mut v, values)?;
+    let reason = match build(v) {
+        Ok(new) => {
+            *config = new;
+            return Ok(());
+        }
+        Err(reason) => reason,
+    };
+    let blame = |k: usize, reason: String| {
+        let (path, value) = values.get(k).cloned().unwrap_or_default();
+        Err(ParamError::Invalid {
+            path,
+            value,
+            reason,
+        })
+    };
+    if let Some(field) = &reason.1 {
+        if let Some(k) = values.iter().position(|(p, _)| full_path(p) == *field) {
+            return blame(k, reason.0);
+        }
+    }
+    for k in 0..values.len() {
+        let mut v = original.clone();
+        put(&mut v, &values[..=k])?;
+        if let Err((why, _)) = build(v) {
+            return blame(k, why);
+        }
+    }
+    blame(0, reason.0)
+}
+
+/// Write `values` into the JSON form of a configuration.
+fn put(v: &mut Value, values: &[(String, f64)]) -> Result<(), ParamError> {
     for (path, value) in values {
-        let slot = lookup(&mut v, &full_path(path))
+        let slot = lookup(v, &full_path(path))
             .filter(|x| x.is_number())
             .ok_or_else(|| ParamError::NoSuchField { path: path.clone() })?;
         *slot = serde_json::Number::from_f64(*value)
@@ -100,19 +137,20 @@ pub fn set_many(config: &mut WalkerConfig, values: &[(String, f64)]) -> Result<(
                 reason: "not a finite number".into(),
             })?;
     }
-    let (path, value) = values.first().cloned().unwrap_or_default();
-    let new: WalkerConfig = serde_json::from_value(v).map_err(|e| ParamError::Invalid {
-        path: path.clone(),
-        value,
-        reason: e.to_string(),
-    })?;
-    new.validate().map_err(|e| ParamError::Invalid {
-        path,
-        value,
-        reason: e.to_string(),
-    })?;
-    *config = new;
     Ok(())
+}
+
+/// The validated configuration of a JSON form, or why not (and the field validation named).
+fn build(v: Value) -> Result<WalkerConfig, (String, Option<String>)> {
+    let new: WalkerConfig = serde_json::from_value(v).map_err(|e| (e.to_string(), None))?;
+    new.validate().map_err(|e| {
+        let field = match &e {
+            contact_phases::PhaseError::Invalid { field, .. } => Some(field.to_string()),
+            _ => None,
+        };
+        (e.to_string(), field)
+    })?;
+    Ok(new)
 }
 
 /// A tie `target = factor * source + offset` between two fields.
@@ -213,5 +251,45 @@ mod tests {
             Err(ParamError::Invalid { .. })
         ));
         assert!(Tie::parse("k_b 1.8").is_err());
+    }
+
+    /// Issue 11 item 7: a failure is blamed on the field that fails, not the first one set.
+    #[test]
+    fn set_many_names_the_field_that_fails() {
+        let c = WalkerConfig::preset("gait2").unwrap();
+        let values = [
+            ("ankle.k_a".to_string(), 30.0),
+            ("thigh.mass".to_string(), -1.0),
+            ("ankle.k_b".to_string(), 40.0),
+        ];
+        let mut d = c.clone();
+        match set_many(&mut d, &values) {
+            Err(ParamError::Invalid { path, value, .. }) => {
+                assert_eq!((path.as_str(), value), ("thigh.mass", -1.0));
+            }
+            other => panic!("expected Invalid, got {other:?}"),
+        }
+        assert_eq!(d, c, "a refused setting leaves the configuration as it was");
+        let mut d = c.clone();
+        let e = set_many(
+            &mut d,
+            &[("ankle.k_a".into(), 30.0), ("walker.gravity".into(), -9.81)],
+        )
+        .unwrap_err();
+        assert!(
+            matches!(&e, ParamError::Invalid { path, .. } if path == "walker.gravity"),
+            "{e:?}"
+        );
+        let mut d = c.clone();
+        let e = set_with_ties(
+            &mut d,
+            &[("ankle.k_a".into(), 30.0)],
+            &[Tie::parse("thigh.mass = -1 * ankle.k_a").unwrap()],
+        )
+        .unwrap_err();
+        assert!(
+            matches!(&e, ParamError::Invalid { path, .. } if path == "thigh.mass"),
+            "{e:?}"
+        );
     }
 }
