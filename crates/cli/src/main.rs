@@ -1,12 +1,20 @@
 //! The `biped` command-line tool: the definition of the CLI interface plus glue code over the
 //! library crates. It holds no numerics.
 
+mod actuation_cmd;
+mod atlas_cmd;
+mod basin_cmd;
 mod check;
+mod continue_cmd;
+mod fixed_point_cmd;
+mod grid_cmd;
+mod merge_cmd;
 mod model_cmd;
 mod plot;
+mod progress;
 mod reproduce_cmd;
-mod search_cmd;
 mod simulate_cmd;
+mod walker_args;
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -37,25 +45,25 @@ enum Command {
     Simulate(simulate_cmd::SimulateArgs),
     /// Find a period-one gait (fixed point of the step map) and its Floquet multipliers.
     #[command(allow_negative_numbers = true)]
-    FixedPoint(search_cmd::FixedPointArgs),
+    FixedPoint(fixed_point_cmd::FixedPointArgs),
     /// Fixed points along one configuration field, each value on its own (shardable).
     #[command(allow_negative_numbers = true)]
-    Sweep(search_cmd::AtlasArgs),
+    Sweep(atlas_cmd::AtlasArgs),
     /// Continue a fixed point along one configuration field (secant predictor, Newton).
     #[command(allow_negative_numbers = true)]
-    Continue(search_cmd::ContinueArgs),
+    Continue(continue_cmd::ContinueArgs),
     /// Basin-of-attraction slice around a fixed point (CSV, PNG, SVG; shardable).
     #[command(allow_negative_numbers = true)]
-    Basin(search_cmd::BasinArgs),
+    Basin(basin_cmd::BasinArgs),
     /// Gait atlas over two configuration fields, default K_a x K_b (CSV, PNG, SVG; shardable).
     #[command(allow_negative_numbers = true)]
-    Atlas(search_cmd::AtlasArgs),
+    Atlas(atlas_cmd::AtlasArgs),
     /// Join shard outputs of basin, atlas or sweep into the unsharded result.
     #[command(allow_negative_numbers = true)]
-    Merge(search_cmd::MergeArgs),
+    Merge(merge_cmd::MergeArgs),
     /// Search a hip-torque schedule giving a stable target gait at given ankle stiffness.
     #[command(allow_negative_numbers = true)]
-    SearchActuation(search_cmd::ActuationArgs),
+    SearchActuation(actuation_cmd::ActuationArgs),
     /// Reproduce the paper's section 4 from the embedded presets: figures and REPORT.md.
     #[command(allow_negative_numbers = true)]
     Reproduce(reproduce_cmd::ReproduceArgs),
@@ -185,18 +193,18 @@ fn main() -> ExitCode {
         Command::Model(args) => model_cmd::model(&args),
         Command::Config(args) => model_cmd::config(&args),
         Command::Simulate(args) => simulate_cmd::simulate(&args),
-        Command::FixedPoint(args) => search_cmd::fixed_point(&args).map(|(text, found)| {
+        Command::FixedPoint(args) => fixed_point_cmd::fixed_point(&args).map(|(text, found)| {
             if !found {
                 code = ExitCode::from(1);
             }
             text
         }),
-        Command::Sweep(args) => search_cmd::sweep(&args),
-        Command::Continue(args) => search_cmd::continuation(&args),
-        Command::Basin(args) => search_cmd::basin(&args),
-        Command::Atlas(args) => search_cmd::atlas(&args),
-        Command::Merge(args) => search_cmd::merge(&args),
-        Command::SearchActuation(args) => search_cmd::search_actuation(&args),
+        Command::Sweep(args) => atlas_cmd::sweep(&args),
+        Command::Continue(args) => continue_cmd::continuation(&args),
+        Command::Basin(args) => basin_cmd::basin(&args),
+        Command::Atlas(args) => atlas_cmd::atlas(&args),
+        Command::Merge(args) => merge_cmd::merge(&args),
+        Command::SearchActuation(args) => actuation_cmd::search_actuation(&args),
         Command::Reproduce(args) => reproduce_cmd::reproduce(&args),
     };
     match result {

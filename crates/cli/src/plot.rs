@@ -9,6 +9,10 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
+use gait_search::atlas::Atlas;
+use gait_search::basin::Basin;
+use gait_search::continuation::Branch;
+
 use crate::UserError;
 
 static FONT: Once = Once::new();
@@ -228,6 +232,189 @@ impl Plot {
         }
         Ok(())
     }
+}
+
+// The figures of the grid and continuation commands (and of `reproduce`).
+
+/// Colour of a basin class.
+fn class_color(class: &str, classes: &[String]) -> plotters::style::RGBColor {
+    if class == "converged" {
+        return PALETTE[0];
+    }
+    if class == "other" {
+        return plotters::style::RGBColor(170, 170, 170);
+    }
+    let k = classes
+        .iter()
+        .filter(|c| *c != "converged" && *c != "other")
+        .position(|c| c == class)
+        .unwrap_or(0);
+    PALETTE[1 + k % (PALETTE.len() - 2)]
+}
+
+/// The basin picture (paper Fig. 16 analog): converged in one colour, failures by kind, the
+/// fixed point marked.
+pub(crate) fn basin_picture(b: &Basin, stem: &Path, title: &str) -> Result<(), UserError> {
+    let classes: Vec<String> = b.tally().into_iter().map(|(k, _)| k).collect();
+    let dx = if b.spec.n[0] > 1 {
+        (b.spec.hi[0] - b.spec.lo[0]) / (b.spec.n[0] - 1) as f64
+    } else {
+        1.0
+    };
+    let dy = if b.spec.n[1] > 1 {
+        (b.spec.hi[1] - b.spec.lo[1]) / (b.spec.n[1] - 1) as f64
+    } else {
+        1.0
+    };
+    let mut plot = Plot::new(
+        &format!(
+            "Basin of attraction: {title} ({:.1}% converged)",
+            100.0 * b.converged_fraction()
+        ),
+        &b.names[b.spec.axes[0]],
+        &b.names[b.spec.axes[1]],
+    );
+    for class in &classes {
+        let pts: Vec<(f64, f64)> = b
+            .cells
+            .iter()
+            .filter(|c| c.outcome.class() == class)
+            .map(|c| (c.a, c.b))
+            .collect();
+        plot = plot.with(
+            class,
+            pts,
+            Kind::Cells(dx, dy),
+            class_color(class, &classes),
+        );
+    }
+    let zs = (b.z_star[b.spec.axes[0]], b.z_star[b.spec.axes[1]]);
+    plot = plot.with(
+        "fixed point",
+        vec![zs],
+        Kind::Points(6),
+        plotters::style::RGBColor(220, 20, 20),
+    );
+    plot.save(stem)
+}
+
+/// The gait map (atlas) or the sweep's curves.
+pub(crate) fn atlas_picture(a: &Atlas, stem: &Path, title: &str) -> Result<(), UserError> {
+    if a.axes.len() == 2 {
+        let (va, vb) = (&a.axes[0].values, &a.axes[1].values);
+        let step = |v: &[f64]| {
+            if v.len() > 1 {
+                (v[v.len() - 1] - v[0]) / (v.len() - 1) as f64
+            } else {
+                1.0
+            }
+        };
+        let (dx, dy) = (step(va), step(vb));
+        let mut gaits: Vec<String> = a.points.iter().map(|p| p.gait.clone()).collect();
+        gaits.sort();
+        gaits.dedup();
+        let mut plot = Plot::new(
+            &format!("Gait atlas: {title}"),
+            &a.axes[0].path,
+            &a.axes[1].path,
+        );
+        for (k, g) in gaits.iter().enumerate() {
+            for stable in [true, false] {
+                let pts: Vec<(f64, f64)> = a
+                    .points
+                    .iter()
+                    .filter(|p| &p.gait == g && p.stable == stable)
+                    .map(|p| (p.a, p.b))
+                    .collect();
+                if pts.is_empty() {
+                    continue;
+                }
+                let base = if g == "none" {
+                    plotters::style::RGBColor(230, 230, 230)
+                } else {
+                    PALETTE[k % PALETTE.len()]
+                };
+                let color = if stable { base } else { lighten(base) };
+                let name = if g == "none" {
+                    "no gait found".to_string()
+                } else {
+                    format!(
+                        "gait {g}{}",
+                        if stable { " (stable)" } else { " (unstable)" }
+                    )
+                };
+                let (w, h) = if stable {
+                    (dx * 0.95, dy * 0.95)
+                } else {
+                    (dx * 0.6, dy * 0.6)
+                };
+                plot = plot.with(&name, pts, Kind::Cells(w, h), color);
+            }
+        }
+        return plot.save(stem);
+    }
+    let found: Vec<_> = a.points.iter().filter(|p| p.found).collect();
+    let path = &a.axes[0].path;
+    Plot::new(
+        &format!("Sweep: {title}"),
+        path,
+        "velocity (l/s), specific resistance, max |multiplier|",
+    )
+    .with(
+        "velocity",
+        found.iter().map(|p| (p.a, p.velocity)).collect(),
+        Kind::Line,
+        PALETTE[0],
+    )
+    .with(
+        "specific resistance",
+        found.iter().map(|p| (p.a, p.specific_resistance)).collect(),
+        Kind::Line,
+        PALETTE[1],
+    )
+    .with(
+        "max |multiplier|",
+        found.iter().map(|p| (p.a, p.max_multiplier)).collect(),
+        Kind::Points(4),
+        PALETTE[2],
+    )
+    .save(stem)
+}
+
+fn lighten(c: plotters::style::RGBColor) -> plotters::style::RGBColor {
+    let f = |x: u8| (x as u16 + (255 - x as u16) * 6 / 10) as u8;
+    plotters::style::RGBColor(f(c.0), f(c.1), f(c.2))
+}
+
+/// A continuation branch: velocity, specific resistance and largest multiplier along it.
+pub(crate) fn branch_picture(b: &Branch, stem: &Path, title: &str) -> Result<(), UserError> {
+    Plot::new(
+        &format!("Continuation: {title}"),
+        &b.param,
+        "velocity, specific resistance, max |multiplier|",
+    )
+    .with(
+        "velocity (l/s)",
+        b.points.iter().map(|p| (p.p, p.velocity)).collect(),
+        Kind::Line,
+        PALETTE[0],
+    )
+    .with(
+        "specific resistance",
+        b.points
+            .iter()
+            .filter_map(|p| p.specific_resistance.map(|s| (p.p, s)))
+            .collect(),
+        Kind::Line,
+        PALETTE[1],
+    )
+    .with(
+        "max |multiplier|",
+        b.points.iter().map(|p| (p.p, p.max_multiplier)).collect(),
+        Kind::Line,
+        PALETTE[2],
+    )
+    .save(stem)
 }
 
 #[cfg(test)]

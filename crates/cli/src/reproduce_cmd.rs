@@ -19,8 +19,7 @@ use gait_search::summary::{summarize, GaitSummary, SummaryError};
 use gait_search::{NewtonOptions, WalkerMap, WalkerMapOptions};
 use plotters::style::RGBColor;
 
-use crate::plot::{Kind, Plot, PALETTE};
-use crate::search_cmd::{atlas_picture, basin_picture};
+use crate::plot::{atlas_picture, basin_picture, Kind, Plot, PALETTE};
 use crate::UserError;
 
 /// Arguments of `biped reproduce`.

@@ -8,7 +8,7 @@ use clap::Args;
 use contact_phases::{Sample, Simulator, StepRecord, WalkerConfig};
 use serde_json::{json, Value};
 
-use crate::search_cmd::TrailingArg;
+use crate::walker_args::TrailingArg;
 use crate::{load_sim_config, wln, Source, UserError};
 
 /// Arguments of `biped simulate`.
