@@ -15,6 +15,8 @@ use gait_search::continuation::Branch;
 
 use crate::UserError;
 
+pub(crate) mod gaits;
+
 static FONT: Once = Once::new();
 
 fn register_font() {

@@ -30,7 +30,9 @@
 //!   by path, ties between them); [`basin`]: basin-of-attraction slices; [`atlas`]: gait maps
 //!   over two fields and sweeps over one; [`grid`]: shards `K/N` for running them as job
 //!   arrays and merging the parts bit for bit; [`checkpoint`]: their finished points on disk
-//!   as they finish, to resume a killed run to exactly the uninterrupted result.
+//!   as they finish, to resume a killed run to exactly the uninterrupted result;
+//! - [`study`]: the reproduction of the paper's section 4 as a typed [`study::Study`] that
+//!   the library runs (what `biped reproduce` renders).
 //!
 //! Every result is deterministic: no randomness, parallel loops only over independent items
 //! collected in order, so the same inputs give the same bits whatever the thread count.
@@ -68,6 +70,7 @@ pub mod map;
 pub mod newton;
 pub mod params;
 pub mod simplest;
+pub mod study;
 pub mod summary;
 
 pub use compass::{CompassError, CompassGait, CompassOptions, CompassParams, CompassStep};

@@ -1,0 +1,385 @@
+//! The reproduction study of the paper's section 4 as a typed value ([`Study`]) that the
+//! library runs ([`Study::run`]) into a [`StudyResult`]: what `biped reproduce` computes, and
+//! then renders as figures and `REPORT.md`.
+//!
+//! The plan, in order:
+//! 1. the five gait presets: each one's gait ([`summarize`]) and a sampled trajectory from its
+//!    fixed point;
+//! 2. a basin slice around each stable gait (narrow in `theta1`: MODEL.md 8b);
+//! 3. the stiffness study: the first gait on the line `K_b = 1.8 K_a` continued in `K_a` up to
+//!    70 and down to 10, and trajectories along it at a few `K_a` (the foot angles and the
+//!    trailing-heel force of Figs. 11 and 13);
+//! 4. atlases over `K_a x K_b` (the paper's range, a local one and a zoom), unless quick;
+//! 5. the total mass: the prototype gait continued in `M` up to 20 kg and down to 4 kg.
+//!
+//! Everything is deterministic, so the result is the same whatever the thread count.
+
+use contact_phases::{Sample, Simulator, WalkerConfig};
+
+use crate::atlas::{compute_atlas, Atlas, AtlasError, AtlasSpec, Axis};
+use crate::basin::{compute_basin, Basin, BasinSpec};
+use crate::continuation::{continue_branch, Branch, ContinuationSpec};
+use crate::factory::MapFactory;
+use crate::foot_strike_map::WalkerMapOptions;
+use crate::grid::linspace;
+use crate::newton::NewtonOptions;
+use crate::params::Tie;
+use crate::summary::{summarize, GaitSummary, SummaryError};
+
+/// One atlas of the study.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AtlasPlan {
+    /// Its name (`atlas`, `atlas_local`, ...): the stem of its files.
+    pub name: &'static str,
+    /// The range of `K_a`, N m/rad.
+    pub k_a: (f64, f64),
+    /// The range of `K_b`, N m/rad.
+    pub k_b: (f64, f64),
+}
+
+/// What the study computes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Study {
+    /// The gait presets, `gait1` .. `gait5`, in order.
+    pub gaits: Vec<WalkerConfig>,
+    /// Grid points per axis of each basin.
+    pub basin_n: usize,
+    /// Steps iterated per basin point.
+    pub basin_steps: usize,
+    /// Grid points per axis of each atlas (0: no atlas).
+    pub atlas_n: usize,
+    /// The atlases.
+    pub atlases: Vec<AtlasPlan>,
+    /// The `K_a` at which the foot figures sample the stiffness branch.
+    pub foot_k_a: Vec<f64>,
+    /// The prototype preset (the mass study's start).
+    pub prototype: Option<WalkerConfig>,
+}
+
+impl Study {
+    /// The study of the paper's section 4 on the embedded presets: basins of `basin_n` points
+    /// per axis (7 if `quick`) iterated `basin_steps` steps, atlases of `atlas_n` points per
+    /// axis (none if `quick` or 0).
+    pub fn paper(
+        basin_n: usize,
+        basin_steps: usize,
+        atlas_n: usize,
+        quick: bool,
+    ) -> Result<Study, contact_phases::PhaseError> {
+        let gaits = (1..=5)
+            .map(|n| WalkerConfig::preset(&format!("gait{n}")))
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(Study {
+            gaits,
+            basin_n: if quick { 7 } else { basin_n },
+            basin_steps,
+            atlas_n: if quick { 0 } else { atlas_n },
+            atlases: vec![
+                AtlasPlan {
+                    name: "atlas",
+                    k_a: (10.0, 110.0),
+                    k_b: (10.0, 110.0),
+                },
+                AtlasPlan {
+                    name: "atlas_local",
+                    k_a: (60.0, 110.0),
+                    k_b: (80.0, 120.0),
+                },
+                AtlasPlan {
+                    name: "atlas_zoom",
+                    k_a: (88.0, 98.0),
+                    k_b: (96.0, 106.0),
+                },
+            ],
+            foot_k_a: vec![20.0, 40.0, 50.0, 62.0],
+            prototype: WalkerConfig::preset("prototype").ok(),
+        })
+    }
+}
+
+/// One gait preset's results.
+#[derive(Debug)]
+pub struct GaitRun {
+    /// Which gait, 1..5.
+    pub n: usize,
+    /// The preset.
+    pub config: WalkerConfig,
+    /// Its gait, or why none was found.
+    pub summary: Result<GaitSummary, SummaryError>,
+    /// Three steps from the fixed point (or the start), sampled every 0.01 s.
+    pub samples: Vec<Sample>,
+    /// The basin slice, for a stable gait.
+    pub basin: Option<Basin>,
+}
+
+/// One step along the stiffness branch, for the foot figures.
+#[derive(Debug, Clone)]
+pub struct FootTrace {
+    /// Which of [`Study::foot_k_a`] it samples (its index).
+    pub slot: usize,
+    /// The branch point's `K_a` (`K_b = 1.8 K_a`).
+    pub k_a: f64,
+    /// Its configuration.
+    pub config: WalkerConfig,
+    /// One step from its fixed point, sampled every 0.002 s.
+    pub samples: Vec<Sample>,
+}
+
+/// What the study found.
+#[derive(Debug)]
+pub struct StudyResult {
+    /// The five gaits.
+    pub runs: Vec<GaitRun>,
+    /// The stiffness branches (up, then down).
+    pub branches: Vec<Branch>,
+    /// The first change between gaits 1 and 2 on them: `(K_a, from, to)`.
+    pub critical: Option<(f64, String, String)>,
+    /// The foot traces along the branches.
+    pub feet: Vec<FootTrace>,
+    /// The atlases computed, by name.
+    pub atlases: Vec<(String, Atlas)>,
+    /// Their base configuration.
+    pub atlas_base: WalkerConfig,
+    /// The mass branches (up, then down).
+    pub mass: Vec<Branch>,
+}
+
+/// Simulate `steps` steps from the gait's fixed point (or the preset's start), sampled.
+pub fn trajectory(cfg: &WalkerConfig, z: Option<&[f64]>, steps: usize, dt: f64) -> Vec<Sample> {
+    let mut c = cfg.clone();
+    c.sim.sample_dt = dt;
+    let Ok(sim) = Simulator::new(c) else {
+        return vec![];
+    };
+    let z = z.map(|v| v.to_vec()).unwrap_or_else(|| cfg.start.z.clone());
+    let Ok(start) = sim.state_from_section(cfg.start.trailing, &z) else {
+        return vec![];
+    };
+    sim.simulate(&start, steps)
+        .map(|s| s.samples)
+        .unwrap_or_default()
+}
+
+fn tolerances(t: f64) -> WalkerMapOptions {
+    WalkerMapOptions {
+        rtol: Some(t),
+        atol: Some(t),
+        ..Default::default()
+    }
+}
+
+impl Study {
+    /// Run the study; `progress` gets a line as each part starts.
+    pub fn run(&self, progress: &dyn Fn(&str)) -> Result<StudyResult, AtlasError> {
+        let mut runs = Vec::new();
+        for (k, config) in self.gaits.iter().enumerate() {
+            let n = k + 1;
+            progress(&format!("gait {n}: fixed point and trajectory"));
+            let summary = summarize(config);
+            let z = summary.as_ref().ok().map(|s| s.z.clone());
+            let samples = trajectory(config, z.as_deref(), 3, 0.01);
+            runs.push(GaitRun {
+                n,
+                config: config.clone(),
+                summary,
+                samples,
+                basin: None,
+            });
+        }
+        let bn = self.basin_n;
+        for r in runs.iter_mut() {
+            let Ok(s) = &r.summary else { continue };
+            if !s.stable {
+                continue;
+            }
+            progress(&format!("gait {}: basin {bn} x {bn}", r.n));
+            let Ok(map) = tolerances(1e-9).build(&r.config) else {
+                continue;
+            };
+            let d = s.z.len();
+            let axes = if d >= 4 && d % 2 == 0 {
+                [0, d / 2]
+            } else {
+                [0, 1]
+            };
+            let spec = BasinSpec {
+                axes,
+                // The gaits' basins are narrow in theta1 (MODEL.md 8b: 0.01 rad off, the next
+                // heel-strike comes before the knee locks).
+                lo: [s.z[axes[0]] - 0.006, s.z[axes[1]] - 0.06],
+                hi: [s.z[axes[0]] + 0.006, s.z[axes[1]] + 0.06],
+                n: [bn, bn],
+                max_steps: self.basin_steps,
+                tol: 1e-3,
+            };
+            r.basin = compute_basin(&map, &s.z, &spec, None, &|_| {}).ok();
+        }
+        progress("stiffness study: continuation in K_a (K_b = 1.8 K_a)");
+        let branches = stiffness_study(&runs);
+        let critical = branches
+            .iter()
+            .flat_map(|b| b.gait_changes.iter())
+            .find(|(_, a, b)| a == "1" && b == "2" || a == "2" && b == "1")
+            .map(|(p, a, b)| (*p, a.clone(), b.clone()));
+        let feet = self.foot_traces(&runs, &branches);
+        let atlas_base = atlas_base(&runs);
+        let mut atlases = Vec::new();
+        if self.atlas_n > 0 {
+            for plan in &self.atlases {
+                let (ka, kb) = (plan.k_a, plan.k_b);
+                progress(&format!(
+                    "{}: {n} x {n} over K_a in [{}, {}], K_b in [{}, {}]",
+                    plan.name,
+                    ka.0,
+                    ka.1,
+                    kb.0,
+                    kb.1,
+                    n = self.atlas_n
+                ));
+                let spec = AtlasSpec {
+                    axes: vec![
+                        Axis {
+                            path: "ankle.k_a".into(),
+                            values: linspace(ka.0, ka.1, self.atlas_n),
+                        },
+                        Axis {
+                            path: "ankle.k_b".into(),
+                            values: linspace(kb.0, kb.1, self.atlas_n),
+                        },
+                    ],
+                    ties: vec![],
+                    newton: NewtonOptions {
+                        tol: 1e-9,
+                        max_iterations: 12,
+                        ..Default::default()
+                    },
+                    map: tolerances(1e-10),
+                    settle_steps: 8,
+                };
+                let a = compute_atlas(&atlas_base, &spec, None, &|_| {})?;
+                atlases.push((plan.name.to_string(), a));
+            }
+        }
+        progress("mass sensitivity: continuation of the prototype gait in M");
+        let mass = self.mass_study();
+        Ok(StudyResult {
+            runs,
+            branches,
+            critical,
+            feet,
+            atlases,
+            atlas_base,
+            mass,
+        })
+    }
+
+    /// One step along the stiffness branch at each of [`Study::foot_k_a`] (the branch point
+    /// nearest, within 3 N m/rad), from gait 1's preset (else the first).
+    fn foot_traces(&self, runs: &[GaitRun], branches: &[Branch]) -> Vec<FootTrace> {
+        let Some(run) = runs.iter().find(|r| r.n == 1).or(runs.first()) else {
+            return vec![];
+        };
+        let mut out = Vec::new();
+        for (slot, &ka) in self.foot_k_a.iter().enumerate() {
+            let Some(p) = branches
+                .iter()
+                .flat_map(|b| b.points.iter())
+                .filter(|p| (p.p - ka).abs() < 3.0)
+                .min_by(|a, b| (a.p - ka).abs().total_cmp(&(b.p - ka).abs()))
+            else {
+                continue;
+            };
+            let mut cfg = run.config.clone();
+            cfg.walker.ankle.k_a = p.p;
+            cfg.walker.ankle.k_b = 1.8 * p.p;
+            let samples = trajectory(&cfg, Some(&p.z), 1, 0.002);
+            out.push(FootTrace {
+                slot,
+                k_a: p.p,
+                config: cfg,
+                samples,
+            });
+        }
+        out
+    }
+
+    fn mass_study(&self) -> Vec<Branch> {
+        let Some(base) = &self.prototype else {
+            return vec![];
+        };
+        let mut out = Vec::new();
+        for to in [20.0, 4.0] {
+            let spec = ContinuationSpec {
+                param: "total_mass".into(),
+                ties: vec![],
+                to,
+                step: 0.5,
+                min_step: 0.01,
+                max_step: 2.0,
+                max_points: 100,
+                newton: NewtonOptions {
+                    tol: 1e-9,
+                    ..Default::default()
+                },
+                map: tolerances(1e-10),
+            };
+            if let Ok(b) = continue_branch(base, &base.start.z, &spec, &|_| {}) {
+                out.push(b);
+            }
+        }
+        out
+    }
+}
+
+fn stiffness_study(runs: &[GaitRun]) -> Vec<Branch> {
+    // A start on the tie line K_b = 1.8 K_a: a gait-1 or gait-2 preset with a fixed point.
+    let on_line = |r: &&GaitRun| {
+        let a = &r.config.walker.ankle;
+        r.summary.is_ok() && (a.k_b - 1.8 * a.k_a).abs() < 1e-9 * a.k_b.max(1.0)
+    };
+    let Some(start) = runs.iter().filter(on_line).min_by_key(|r| r.n) else {
+        return vec![];
+    };
+    let Ok(s) = &start.summary else { return vec![] };
+    let mut base = start.config.clone();
+    base.start.z = s.z.clone();
+    let Ok(tie) = Tie::parse("ankle.k_b = 1.8 * ankle.k_a") else {
+        return vec![];
+    };
+    let mut branches = Vec::new();
+    for to in [70.0, 10.0] {
+        let spec = ContinuationSpec {
+            param: "ankle.k_a".into(),
+            ties: vec![tie.clone()],
+            to,
+            step: 1.0,
+            min_step: 0.01,
+            max_step: 4.0,
+            max_points: 200,
+            newton: NewtonOptions {
+                tol: 1e-9,
+                ..Default::default()
+            },
+            map: tolerances(1e-10),
+        };
+        if let Ok(b) = continue_branch(&base, &s.z, &spec, &|_| {}) {
+            branches.push(b);
+        }
+    }
+    branches
+}
+
+/// The configuration the atlases start from: the first preset with a fixed point, started
+/// at it (else the first preset).
+fn atlas_base(runs: &[GaitRun]) -> WalkerConfig {
+    runs.iter()
+        .find(|r| r.summary.is_ok())
+        .map(|r| {
+            let mut c = r.config.clone();
+            if let Ok(s) = &r.summary {
+                c.start.z = s.z.clone();
+            }
+            c
+        })
+        .unwrap_or_else(|| runs[0].config.clone())
+}
