@@ -164,6 +164,8 @@ fn report(res: &StudyResult, seconds: f64) -> String {
         &res.atlases,
         &res.mass,
     );
+    // The numbers of the foot-strike's toe rule, computed (gait 4's verdict).
+    let toe = &res.toe_rule;
     let mut r = String::new();
     wln!(
         r,
@@ -263,7 +265,7 @@ fn report(res: &StudyResult, seconds: f64) -> String {
         } else if paper_has_fh {
             "differs: not found. Its sequence has a heel-strike F followed by H (double support on the flat trailing foot and the arriving heel). Under MODEL.md's impact model the heel-strike released the trailing heel in the state tested (test `heel_strike_on_a_flat_trailing_foot`, rigid and spring arriving ankle); MODEL.md 6b gives the wider analysis: with a rigid arriving ankle F H occurs only in slivers of heel-velocity directions, with a spring ankle only for a rising heel or a walker falling back; so it is rare in this model, not shown impossible".to_string()
         } else if contact_phases::record::GAITS[i].contains("I L") {
-            "differs: not found. Its foot-strike L must keep the trailing toe for the push-off A that follows; in this model L keeps it only while the trailing foot is within about 0.4 rad of flat (0.42 rad at a step of 0.4 l, 0.37 rad at 0.8 l), whatever the pre-impact velocity (test `foot_strike_on_a_trailing_toe`), and the gaits found have their trailing foot at 0.33 rad already at the heel-strike G, turning at 2.4 rad/s: L, when it comes before the toe-off, releases the toe (docs/gait-searches.md says what was tried)".to_string()
+            format!("differs: not found. Its foot-strike L must keep the trailing toe for the push-off A that follows; in this model L keeps it only while the trailing foot is within about 0.4 rad of flat ({} rad at a step of 0.4 l, {} rad at 0.8 l), whatever the pre-impact velocity (test `foot_strike_on_a_trailing_toe`), and the gaits found have their trailing foot at {} rad already at the heel-strike G, turning at {} rad/s: L, when it comes before the toe-off, releases the toe (docs/gait-searches.md says what was tried)", fmt_opt(toe.critical[0].map(f64::abs), 2), fmt_opt(toe.critical[1].map(f64::abs), 2), fmt_opt(toe.heel_strike.map(|h| h.0.abs()), 2), fmt_opt(toe.heel_strike.map(|h| h.1.abs()), 1))
         } else if same_gait {
             format!(
                 "differs: a stable gait {} exists, but at K = ({:.2}, {:.2}), not at the paper's stiffness (see the preset description)",

@@ -72,6 +72,7 @@ pub mod params;
 pub mod simplest;
 pub mod study;
 pub mod summary;
+pub mod toe_rule;
 
 pub use compass::{CompassError, CompassGait, CompassOptions, CompassParams, CompassStep};
 pub use factory::{BuildError, CompassMapOptions, MapFactory};

@@ -125,6 +125,19 @@ pub struct FootTrace {
     pub samples: Vec<Sample>,
 }
 
+/// The numbers behind the verdict on the gaits whose foot-strike L must keep the trailing
+/// toe (gaits 2 and 4): where L stops keeping it ([`crate::toe_rule`]), and where the
+/// trailing foot of the gait found at gait 4's preset is at its heel-strike G.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ToeRule {
+    /// The steepest trailing-foot angle (rad, negative: heel up) at which L keeps the toe, at
+    /// a step of 0.4 l and of 0.8 l.
+    pub critical: [Option<f64>; 2],
+    /// The trailing foot's angle (rad) and rate (rad/s) at the heel-strike G (the first
+    /// sample of phase I, sampled every 1e-4 s) of gait 4's preset, from its fixed point.
+    pub heel_strike: Option<(f64, f64)>,
+}
+
 /// What the study found.
 #[derive(Debug)]
 pub struct StudyResult {
@@ -142,6 +155,8 @@ pub struct StudyResult {
     pub atlas_base: WalkerConfig,
     /// The mass branches (up, then down).
     pub mass: Vec<Branch>,
+    /// The foot-strike's toe rule.
+    pub toe_rule: ToeRule,
 }
 
 /// Simulate `steps` steps from the gait's fixed point (or the preset's start), sampled.
@@ -262,7 +277,9 @@ impl Study {
         }
         progress("mass sensitivity: continuation of the prototype gait in M");
         let mass = self.mass_study();
+        let toe_rule = toe_rule(&runs);
         Ok(StudyResult {
+            toe_rule,
             runs,
             branches,
             critical,
@@ -328,6 +345,34 @@ impl Study {
             }
         }
         out
+    }
+}
+
+fn toe_rule(runs: &[GaitRun]) -> ToeRule {
+    let Some(run) = runs.iter().find(|r| r.n == 4) else {
+        return ToeRule {
+            critical: [None; 2],
+            heel_strike: None,
+        };
+    };
+    let walker = biped_model::Walker::new(run.config.walker.clone()).ok();
+    let critical = [0.4, 0.8].map(|a2| {
+        walker
+            .as_ref()
+            .and_then(|w| crate::toe_rule::critical_angle(w, a2))
+    });
+    let heel_strike = (|| {
+        let w = walker.as_ref()?;
+        let f1 = w.coords().theta1f?;
+        let z = run.summary.as_ref().ok()?.z.clone();
+        let samples = trajectory(&run.config, Some(&z), 1, 1e-4);
+        let is_i = |s: &Sample| s.label.paper() == Some(contact_phases::PaperLabel::I);
+        let first = samples.iter().find(|s| is_i(s))?;
+        Some((first.q[f1], first.qd[f1]))
+    })();
+    ToeRule {
+        critical,
+        heel_strike,
     }
 }
 
