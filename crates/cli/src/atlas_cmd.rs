@@ -15,7 +15,7 @@ use crate::grid_cmd::*;
 use crate::plot::*;
 use crate::progress::*;
 use crate::walker_args::*;
-use crate::{check, UserError};
+use crate::{check, grid_io, UserError};
 
 /// Arguments of `biped atlas` and `biped sweep`.
 #[derive(Args, Debug)]
@@ -191,7 +191,7 @@ pub(crate) fn run_atlas_with<F: MapFactory + std::fmt::Debug>(
     };
     let header = Header::new(&prov, sh, total, &command_line());
     let Some((partial, lines)) = open_checkpoint(&args.out, name, &header, args.resume)? else {
-        let a = Atlas::read(&args.out, name).map_err(user)?;
+        let a: Atlas = grid_io::read(&args.out, name)?;
         return summarize_atlas(&a, &args.out, name, args.json);
     };
     let done = parse_partial(&partial, &lines, gait_search::atlas::parse_row)?;
@@ -212,7 +212,7 @@ pub(crate) fn run_atlas_with<F: MapFactory + std::fmt::Debug>(
         p.finish_and_clear();
     }
     atlas.provenance = Some(prov);
-    atlas.write(&args.out, name).map_err(user)?;
+    grid_io::write(&atlas, &args.out, name)?;
     if atlas.shard.is_none() {
         atlas_picture(&atlas, &args.out.join(name), &label)?;
     }

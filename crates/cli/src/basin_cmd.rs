@@ -11,7 +11,7 @@ use crate::grid_cmd::*;
 use crate::plot::*;
 use crate::progress::*;
 use crate::walker_args::*;
-use crate::{check, UserError};
+use crate::{check, grid_io, UserError};
 
 /// Arguments of `biped basin`.
 #[derive(Args, Debug)]
@@ -180,7 +180,7 @@ pub fn basin(args: &BasinArgs) -> Result<String, UserError> {
     };
     let header = Header::new(&prov, sh, total, &command_line());
     let Some((partial, lines)) = open_checkpoint(&args.out, "basin", &header, args.resume)? else {
-        let b = Basin::read(&args.out).map_err(user)?;
+        let b: Basin = grid_io::read(&args.out, "basin")?;
         return summarize_basin(&b, &args.out, args.json);
     };
     let done = parse_partial(&partial, &lines, gait_search::basin::parse_row)?;
@@ -202,7 +202,7 @@ pub fn basin(args: &BasinArgs) -> Result<String, UserError> {
         p.finish_and_clear();
     }
     b.provenance = Some(prov);
-    b.write(&args.out).map_err(user)?;
+    grid_io::write(&b, &args.out, "basin")?;
     if b.shard.is_none() {
         basin_picture(&b, &args.out.join("basin"), &s.label())?;
     }

@@ -8,6 +8,7 @@ mod check;
 mod continue_cmd;
 mod fixed_point_cmd;
 mod grid_cmd;
+mod grid_io;
 mod merge_cmd;
 mod model_cmd;
 mod plot;

@@ -5,12 +5,9 @@ use std::path::{Path, PathBuf};
 use clap::Args;
 use gait_search::atlas::Atlas;
 use gait_search::basin::Basin;
-use gait_search::checkpoint::{self, Provenance};
+use gait_search::checkpoint::{self};
 
-use crate::grid_cmd::*;
-use crate::plot::*;
-use crate::walker_args::*;
-use crate::UserError;
+use crate::{grid_io, UserError};
 
 /// Arguments of `biped merge`.
 #[derive(Args, Debug)]
@@ -23,42 +20,15 @@ pub struct MergeArgs {
     out: PathBuf,
 }
 
-/// The title of a merged result's figures: the unsharded run's, from the shards' provenance.
-pub(crate) fn title(prov: &Option<Provenance>) -> &str {
-    prov.as_ref()
-        .map(|p| p.title.as_str())
-        .filter(|t| !t.is_empty())
-        .unwrap_or("merged")
-}
-
-/// `biped merge`: the shards are checked before anything is written (see `merge_inputs`).
+/// `biped merge`: the shards are checked before anything is written (see `merge_inputs`),
+/// then merged by the one generic merge of grid results.
 pub fn merge(args: &MergeArgs) -> Result<String, UserError> {
     let name = merge_inputs(&args.dirs, &args.out)?;
-    let label = |d: &PathBuf| d.display().to_string();
     if name == "basin" {
-        let parts = args
-            .dirs
-            .iter()
-            .map(|d| Basin::read(d).map(|b| (label(d), b)))
-            .collect::<Result<Vec<_>, _>>()
-            .map_err(user)?;
-        let b = Basin::merge_labelled(parts).map_err(user)?;
-        b.write(&args.out).map_err(user)?;
-        basin_picture(&b, &args.out.join("basin"), title(&b.provenance))?;
-        checkpoint::finish(&args.out, name).map_err(user)?;
-        return summarize_basin(&b, &args.out, false);
+        grid_io::merge::<Basin>(&args.dirs, &args.out, name)
+    } else {
+        grid_io::merge::<Atlas>(&args.dirs, &args.out, name)
     }
-    let parts = args
-        .dirs
-        .iter()
-        .map(|d| Atlas::read(d, name).map(|a| (label(d), a)))
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(user)?;
-    let a = Atlas::merge_labelled(parts).map_err(user)?;
-    a.write(&args.out, name).map_err(user)?;
-    atlas_picture(&a, &args.out.join(name), title(&a.provenance))?;
-    checkpoint::finish(&args.out, name).map_err(user)?;
-    summarize_atlas(&a, &args.out, name, false)
 }
 
 /// The kind (`basin`, `atlas`, `sweep`) of the shard directories `dirs`, once they are checked

@@ -12,7 +12,7 @@ use gait_search::summary::GaitSummary;
 
 use crate::plot::gaits::{animation, comparison_figures, foot_figures, stick_figure};
 use crate::plot::{atlas_picture, basin_picture, Kind, Plot, PALETTE};
-use crate::{wln, UserError};
+use crate::{grid_io, wln, UserError};
 
 /// Arguments of `biped reproduce`.
 #[derive(Args, Debug)]
@@ -101,7 +101,7 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<String, UserError> {
             continue;
         };
         let dir = out.join(format!("basin_gait{}", r.n));
-        b.write(&dir).map_err(|e| UserError(e.to_string()))?;
+        grid_io::write(b, &dir, "basin")?;
         basin_picture(
             b,
             &dir,
@@ -140,7 +140,7 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<String, UserError> {
     foot_figures(&res.feet, out)?;
     // 4. The atlases.
     for (name, a) in &res.atlases {
-        a.write(out, name).map_err(|e| UserError(e.to_string()))?;
+        grid_io::write(a, out, name)?;
         atlas_picture(a, &out.join(name), &format!("K_a x K_b ({name})"))?;
     }
     // 5. Per-gait comparison (Figs. 27-29).

@@ -12,7 +12,6 @@
 //! The step map at each grid point comes from the spec's [`MapFactory`] (by default the
 //! general engine's foot-strike map, [`WalkerMapOptions`]).
 
-use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use contact_phases::WalkerConfig;
@@ -105,8 +104,8 @@ pub struct Atlas {
     pub points: Vec<AtlasPoint>,
 }
 
-/// Why an atlas cannot be computed, merged, written or read.
-#[derive(Debug, thiserror::Error)]
+/// Why an atlas cannot be computed or merged.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum AtlasError {
     /// Not 1 or 2 axes.
@@ -149,34 +148,6 @@ pub enum AtlasError {
     /// Shards that do not fit together.
     #[error("cannot merge: {0}")]
     Merge(#[from] MergeError),
-    /// A file could not be read or written.
-    #[error("{}: {source}", .path.display())]
-    Io {
-        /// The file.
-        path: std::path::PathBuf,
-        /// What failed.
-        #[source]
-        source: std::io::Error,
-    },
-    /// A JSON file could not be read or written.
-    #[error("{}: {source}", .path.display())]
-    Json {
-        /// The file.
-        path: std::path::PathBuf,
-        /// What failed.
-        #[source]
-        source: serde_json::Error,
-    },
-    /// A line of a CSV file is malformed.
-    #[error("{}: line {line}: malformed: {reason}", .path.display())]
-    Row {
-        /// The file.
-        path: std::path::PathBuf,
-        /// The line, 1-based.
-        line: usize,
-        /// What is wrong with it.
-        reason: String,
-    },
 }
 
 fn none_point(index: usize, i: usize, j: usize, a: f64, b: f64, note: String) -> AtlasPoint {
@@ -513,48 +484,6 @@ impl Atlas {
             s.push('\n');
         }
         s
-    }
-
-    /// Write `<name>.csv` and `<name>.json` into `dir`.
-    pub fn write(&self, dir: &Path, name: &str) -> Result<(), AtlasError> {
-        let io = |p: &Path| {
-            let path = p.to_path_buf();
-            move |source| AtlasError::Io { path, source }
-        };
-        std::fs::create_dir_all(dir).map_err(io(dir))?;
-        let csv = dir.join(format!("{name}.csv"));
-        std::fs::write(&csv, self.to_csv()).map_err(io(&csv))?;
-        let json = dir.join(format!("{name}.json"));
-        let meta = serde_json::to_string_pretty(self).map_err(|source| AtlasError::Json {
-            path: json.clone(),
-            source,
-        })?;
-        std::fs::write(&json, meta + "\n").map_err(io(&json))
-    }
-
-    /// Read what [`Atlas::write`] wrote.
-    pub fn read(dir: &Path, name: &str) -> Result<Atlas, AtlasError> {
-        let io = |p: &Path| {
-            let path = p.to_path_buf();
-            move |source| AtlasError::Io { path, source }
-        };
-        let json = dir.join(format!("{name}.json"));
-        let text = std::fs::read_to_string(&json).map_err(io(&json))?;
-        let mut atlas: Atlas = serde_json::from_str(&text).map_err(|source| AtlasError::Json {
-            path: json.clone(),
-            source,
-        })?;
-        let csv = dir.join(format!("{name}.csv"));
-        let text = std::fs::read_to_string(&csv).map_err(io(&csv))?;
-        for (n, line) in text.lines().enumerate().skip(1) {
-            let p = parse_row(line).map_err(|reason| AtlasError::Row {
-                path: csv.clone(),
-                line: n + 1,
-                reason,
-            })?;
-            atlas.points.push(p);
-        }
-        Ok(atlas)
     }
 
     /// Join shards into the unsharded atlas.

@@ -10,7 +10,6 @@
 //! result.
 
 use std::collections::BTreeMap;
-use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use rayon::prelude::*;
@@ -104,8 +103,8 @@ pub struct Basin {
     pub cells: Vec<Cell>,
 }
 
-/// Why a basin cannot be computed, merged, written or read.
-#[derive(Debug, thiserror::Error)]
+/// Why a basin cannot be computed or merged.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum BasinError {
     /// The fixed point's length is not the map's dimension.
@@ -178,34 +177,6 @@ pub enum BasinError {
     /// Shard outputs that do not fit together.
     #[error("cannot merge: {0}")]
     Merge(#[from] MergeError),
-    /// A file could not be read or written.
-    #[error("{}: {source}", .path.display())]
-    Io {
-        /// The file.
-        path: std::path::PathBuf,
-        /// What failed.
-        #[source]
-        source: std::io::Error,
-    },
-    /// A JSON file could not be read or written.
-    #[error("{}: {source}", .path.display())]
-    Json {
-        /// The file.
-        path: std::path::PathBuf,
-        /// What failed.
-        #[source]
-        source: serde_json::Error,
-    },
-    /// A line of a CSV file is malformed.
-    #[error("{}: line {line}: malformed: {reason}", .path.display())]
-    Row {
-        /// The file.
-        path: std::path::PathBuf,
-        /// The line, 1-based.
-        line: usize,
-        /// What is wrong with it.
-        reason: String,
-    },
 }
 
 impl BasinSpec {
@@ -529,48 +500,6 @@ impl Basin {
             s.push('\n');
         }
         s
-    }
-
-    /// Write `basin.csv` and `basin.json` (the metadata) into `dir`.
-    pub fn write(&self, dir: &Path) -> Result<(), BasinError> {
-        let io = |p: &Path| {
-            let path = p.to_path_buf();
-            move |source| BasinError::Io { path, source }
-        };
-        std::fs::create_dir_all(dir).map_err(io(dir))?;
-        let csv = dir.join("basin.csv");
-        std::fs::write(&csv, self.to_csv()).map_err(io(&csv))?;
-        let json = dir.join("basin.json");
-        let meta = serde_json::to_string_pretty(self).map_err(|source| BasinError::Json {
-            path: json.clone(),
-            source,
-        })?;
-        std::fs::write(&json, meta + "\n").map_err(io(&json))
-    }
-
-    /// Read what [`Basin::write`] wrote.
-    pub fn read(dir: &Path) -> Result<Basin, BasinError> {
-        let io = |p: &Path| {
-            let path = p.to_path_buf();
-            move |source| BasinError::Io { path, source }
-        };
-        let json = dir.join("basin.json");
-        let text = std::fs::read_to_string(&json).map_err(io(&json))?;
-        let mut b: Basin = serde_json::from_str(&text).map_err(|source| BasinError::Json {
-            path: json.clone(),
-            source,
-        })?;
-        let csv = dir.join("basin.csv");
-        let text = std::fs::read_to_string(&csv).map_err(io(&csv))?;
-        for (n, line) in text.lines().enumerate().skip(1) {
-            let cell = parse_row(line).map_err(|reason| BasinError::Row {
-                path: csv.clone(),
-                line: n + 1,
-                reason,
-            })?;
-            b.cells.push(cell);
-        }
-        Ok(b)
     }
 
     /// Join shard results into the unsharded basin: same specification, fixed point and shard

@@ -1,10 +1,10 @@
 //! Basins are computed in parallel, yet the result must not depend on the thread count: every
-//! grid point is an independent deterministic computation, collected in index order. And a
-//! basin run as three shards and merged must equal the single run exactly (the CSV text, byte
-//! for byte). Checked on the simplest walker at gamma = 0.009 (cheap) around its fixed point.
+//! grid point is an independent deterministic computation, collected in index order. Checked
+//! on the simplest walker at gamma = 0.009 (cheap) around its fixed point. (That a basin run as
+//! three shards, written, read back and merged equals the single run exactly is the CLI's
+//! test, beside the file I/O: `crates/cli/src/grid_io.rs`.)
 
 use gait_search::basin::{compute_basin, Basin, BasinSpec, CellOutcome};
-use gait_search::grid::Shard;
 use gait_search::{find_fixed_point, NewtonOptions, SimplestOptions, SimplestWalker};
 
 fn setup() -> (SimplestWalker, Vec<f64>, BasinSpec) {
@@ -59,34 +59,4 @@ fn one_and_two_threads_give_identical_basins() {
     );
     // The fixed point's own neighbourhood converges.
     assert!(a.converged_fraction() > 0.0);
-}
-
-#[test]
-fn three_merged_shards_equal_one_run() {
-    let (map, z, spec) = setup();
-    let whole = compute_basin(&map, &z, &spec, None, &|_| {}).unwrap();
-    let dir = std::env::temp_dir().join(format!("biped-basin-shards-{}", std::process::id()));
-    let mut parts = Vec::new();
-    for k in 1..=3 {
-        let shard = Shard { k, n: 3 };
-        let b = compute_basin(&map, &z, &spec, Some(shard), &|_| {}).unwrap();
-        assert!(b.cells.iter().all(|c| shard.owns(c.index)));
-        let d = dir.join(format!("s{k}"));
-        b.write(&d).unwrap();
-        parts.push(Basin::read(&d).unwrap());
-    }
-    let merged = Basin::merge(parts.clone()).unwrap();
-    assert_eq!(merged.to_csv(), whole.to_csv());
-    assert_eq!(
-        merged,
-        Basin {
-            cells: whole.cells.clone(),
-            ..whole.clone()
-        }
-    );
-    // Incomplete or doubled sets are refused.
-    assert!(Basin::merge(parts[..2].to_vec()).is_err());
-    let mut twice = parts.clone();
-    twice[2] = parts[1].clone();
-    assert!(Basin::merge(twice).is_err());
 }
