@@ -4,8 +4,8 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use crate::progress::*;
-use crate::walker_args::*;
+use crate::progress::Progress;
+use crate::walker_args::{user, ModelKind};
 use crate::{check, load_sim_config, wln, Source, UserError};
 
 /// Arguments of `biped search-actuation`.

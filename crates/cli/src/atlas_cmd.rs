@@ -11,10 +11,13 @@ use gait_search::grid::linspace;
 use gait_search::params::Tie;
 use gait_search::MapFactory;
 
-use crate::grid_cmd::*;
-use crate::plot::*;
-use crate::progress::*;
-use crate::walker_args::*;
+use crate::grid_cmd::{
+    checked_ties, command_line, finish_checkpoint, open_checkpoint, parse_partial, range, shard,
+    summarize_atlas, StopHook,
+};
+use crate::plot::atlas_picture;
+use crate::progress::progress_bar;
+use crate::walker_args::{field_config, newton_options, set_threads, user, FieldMap, WalkerArgs};
 use crate::{check, grid_io, UserError};
 
 /// Arguments of `biped atlas` and `biped sweep`.

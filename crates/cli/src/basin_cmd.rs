@@ -7,10 +7,15 @@ use gait_search::basin::{compute_basin_resuming, Basin, BasinSpec, Cell};
 use gait_search::checkpoint::{fingerprint, Header, Provenance};
 use gait_search::{find_fixed_point, SectionMap, SimplestWalker, WalkerMap};
 
-use crate::grid_cmd::*;
-use crate::plot::*;
-use crate::progress::*;
-use crate::walker_args::*;
+use crate::grid_cmd::{
+    command_line, finish_checkpoint, open_checkpoint, parse_partial, range, shard, summarize_basin,
+    StopHook,
+};
+use crate::plot::basin_picture;
+use crate::progress::progress_bar;
+use crate::walker_args::{
+    map_options, newton_options, subject, subject_text, user, Subject, WalkerArgs,
+};
 use crate::{check, grid_io, UserError};
 
 /// Arguments of `biped basin`.

@@ -5,10 +5,10 @@ use std::path::{Path, PathBuf};
 use clap::Args;
 use gait_search::continuation::{continue_branch, ContinuationSpec};
 
-use crate::grid_cmd::*;
-use crate::plot::*;
-use crate::progress::*;
-use crate::walker_args::*;
+use crate::grid_cmd::checked_ties;
+use crate::plot::branch_picture;
+use crate::progress::Progress;
+use crate::walker_args::{field_config, newton_options, user, FieldMap, WalkerArgs};
 use crate::{check, wln, UserError};
 
 /// Arguments of `biped continue`.

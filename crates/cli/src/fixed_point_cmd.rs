@@ -4,8 +4,8 @@ use clap::Args;
 use gait_search::{find_fixed_point, FixedPoint};
 use serde_json::{json, Value};
 
-use crate::progress::*;
-use crate::walker_args::*;
+use crate::progress::Watched;
+use crate::walker_args::{newton_options, subject, Subject, WalkerArgs};
 use crate::{wln, UserError};
 
 /// Arguments of `biped fixed-point`.

@@ -12,7 +12,7 @@ use gait_search::grid::Shard;
 use gait_search::params::Tie;
 use serde_json::json;
 
-use crate::walker_args::*;
+use crate::walker_args::user;
 use crate::{check, wln, UserError};
 
 pub(crate) fn range(text: &str, what: &str) -> Result<(f64, f64, usize), UserError> {
