@@ -221,15 +221,7 @@ impl Subject {
     pub(crate) fn guess(&self, args: &WalkerArgs) -> Result<Vec<f64>, UserError> {
         let names = self.map().names();
         if let Some(g) = &args.guess {
-            if g.len() != names.len() {
-                return Err(UserError(format!(
-                    "--guess {}: expected {} values ({}), got {}",
-                    join(g),
-                    names.len(),
-                    names.join(", "),
-                    g.len()
-                )));
-            }
+            check_guess(g, &names)?;
             return Ok(g.clone());
         }
         let start = match self {
@@ -252,6 +244,20 @@ impl Subject {
         }
         Ok(start)
     }
+}
+
+/// `--guess` must have one value per section coordinate.
+fn check_guess(g: &[f64], names: &[String]) -> Result<(), UserError> {
+    if g.len() != names.len() {
+        return Err(UserError(format!(
+            "--guess {}: expected {} values ({}), got {}",
+            join(g),
+            names.len(),
+            names.join(", "),
+            g.len()
+        )));
+    }
+    Ok(())
 }
 
 pub(crate) fn join(v: &[f64]) -> String {
@@ -351,15 +357,7 @@ pub(crate) fn field_config(
             FieldMap::Walker(o) => o.build(&cfg).map_err(user)?.names(),
             FieldMap::Compass(o) => o.build(&cfg).map_err(user)?.names(),
         };
-        if g.len() != names.len() {
-            return Err(UserError(format!(
-                "--guess {}: expected {} values ({}), got {}",
-                join(g),
-                names.len(),
-                names.join(", "),
-                g.len()
-            )));
-        }
+        check_guess(g, &names)?;
     }
     Ok((cfg, label, map))
 }
