@@ -197,7 +197,7 @@ pub(crate) fn run_atlas_with<F: MapFactory + std::fmt::Debug>(
         let a: Atlas = grid_io::read(&args.out, name)?;
         return summarize_atlas(&a, &args.out, name, args.json);
     };
-    let done = parse_partial(&partial, &lines, gait_search::atlas::parse_row)?;
+    let done = parse_partial(&partial, &lines, grid_io::parse_atlas_row)?;
     let pb = progress_bar(total.saturating_sub(done.len()), name);
     let tick = |k: usize| {
         if let Some(p) = &pb {
@@ -206,7 +206,7 @@ pub(crate) fn run_atlas_with<F: MapFactory + std::fmt::Debug>(
     };
     let stop = StopHook::from_env();
     let record = |row: &[AtlasPoint]| {
-        let lines: Vec<String> = row.iter().map(gait_search::atlas::row).collect();
+        let lines: Vec<String> = row.iter().map(grid_io::atlas_row).collect();
         partial.append(&lines);
         stop.count(lines.len());
     };

@@ -188,7 +188,7 @@ pub fn basin(args: &BasinArgs) -> Result<String, UserError> {
         let b: Basin = grid_io::read(&args.out, "basin")?;
         return summarize_basin(&b, &args.out, args.json);
     };
-    let done = parse_partial(&partial, &lines, gait_search::basin::parse_row)?;
+    let done = parse_partial(&partial, &lines, grid_io::parse_basin_row)?;
     let pb = progress_bar(total.saturating_sub(done.len()), "basin");
     let tick = |k: usize| {
         if let Some(p) = &pb {
@@ -198,7 +198,7 @@ pub fn basin(args: &BasinArgs) -> Result<String, UserError> {
     let stop = StopHook::from_env();
     let max_steps = spec.max_steps;
     let record = |c: &Cell| {
-        partial.append(&[gait_search::basin::row(c, max_steps)]);
+        partial.append(&[grid_io::basin_row(c, max_steps)]);
         stop.count(1);
     };
     let mut b =

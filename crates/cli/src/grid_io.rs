@@ -5,8 +5,8 @@
 
 use std::path::Path;
 
-use gait_search::atlas::{self, Atlas};
-use gait_search::basin::{self, Basin};
+use gait_search::atlas::{self, Atlas, AtlasPoint};
+use gait_search::basin::{self, Basin, Cell, CellOutcome};
 use gait_search::checkpoint::Provenance;
 use gait_search::grid::ShardedGrid;
 use serde::{de::DeserializeOwned, Serialize};
@@ -33,10 +33,10 @@ pub(crate) trait GridResult: ShardedGrid + Serialize + DeserializeOwned {
 
 impl GridResult for Basin {
     fn csv(&self) -> String {
-        self.to_csv()
+        basin_csv(self)
     }
     fn push_row(&mut self, line: &str) -> Result<(), String> {
-        self.cells.push(basin::parse_row(line)?);
+        self.cells.push(parse_basin_row(line)?);
         Ok(())
     }
     fn picture(&self, stem: &Path, title: &str) -> Result<(), UserError> {
@@ -49,10 +49,10 @@ impl GridResult for Basin {
 
 impl GridResult for Atlas {
     fn csv(&self) -> String {
-        self.to_csv()
+        atlas_csv(self)
     }
     fn push_row(&mut self, line: &str) -> Result<(), String> {
-        self.points.push(atlas::parse_row(line)?);
+        self.points.push(parse_atlas_row(line)?);
         Ok(())
     }
     fn picture(&self, stem: &Path, title: &str) -> Result<(), UserError> {
@@ -61,6 +61,180 @@ impl GridResult for Atlas {
     fn summary(&self, out: &Path, name: &str, json: bool) -> Result<String, UserError> {
         summarize_atlas(self, out, name, json)
     }
+}
+
+const HEADER: &str = "index,i,j,a,b,found,gait,stable,max_multiplier,velocity,specific_resistance,step_length,step_time,z,note";
+
+/// One cell as a line of `basin.csv` (without the newline); `max_steps` is written as the
+/// steps of an `other` cell.
+pub(crate) fn basin_row(c: &Cell, max_steps: usize) -> String {
+    let steps = match &c.outcome {
+        CellOutcome::Converged { steps } => *steps,
+        CellOutcome::Failed { step, .. } => *step,
+        CellOutcome::Other => max_steps,
+    };
+    format!(
+        "{},{},{},{},{},{},{}",
+        c.index,
+        c.i,
+        c.j,
+        c.a,
+        c.b,
+        c.outcome.class(),
+        steps
+    )
+}
+
+/// Read a line of `basin.csv` (or of a partial file) back: the inverse of [`basin_row`]. The
+/// outcome must be one of [`basin::outcome_classes`].
+pub(crate) fn parse_basin_row(line: &str) -> Result<Cell, String> {
+    let f: Vec<&str> = line.split(',').collect();
+    if f.len() != 7 {
+        return Err(format!("{} fields, expected 7", f.len()));
+    }
+    let p = |s: &str| {
+        s.parse::<usize>()
+            .map_err(|_| format!("`{s}` is not a count"))
+    };
+    let x = |s: &str| {
+        s.parse::<f64>()
+            .map_err(|_| format!("`{s}` is not a number"))
+    };
+    let steps = p(f[6])?;
+    let outcome = match f[5] {
+        "converged" => CellOutcome::Converged { steps },
+        "other" => CellOutcome::Other,
+        kind if basin::outcome_classes().contains(&kind) => CellOutcome::Failed {
+            kind: kind.to_string(),
+            step: steps,
+        },
+        kind => {
+            return Err(format!(
+                "outcome `{kind}` is not one of {}",
+                basin::outcome_classes().join(", ")
+            ))
+        }
+    };
+    Ok(Cell {
+        index: p(f[0])?,
+        i: p(f[1])?,
+        j: p(f[2])?,
+        a: x(f[3])?,
+        b: x(f[4])?,
+        outcome,
+    })
+}
+
+/// The cells as CSV: `index,i,j,<axis a>,<axis b>,outcome,steps`.
+pub(crate) fn basin_csv(basin: &Basin) -> String {
+    let name = |k: usize| {
+        basin
+            .names
+            .get(basin.spec.axes[k])
+            .cloned()
+            .unwrap_or_default()
+    };
+    let (a, b) = (name(0), name(1));
+    let mut s = format!("index,i,j,{a},{b},outcome,steps\n");
+    for c in &basin.cells {
+        s.push_str(&basin_row(c, basin.spec.max_steps));
+        s.push('\n');
+    }
+    s
+}
+
+/// One point as a line of `<name>.csv` (without the newline; `z` semicolon separated, commas
+/// and newlines of the note replaced by `;`).
+pub(crate) fn atlas_row(p: &AtlasPoint) -> String {
+    let z =
+        p.z.iter()
+            .map(|v| v.to_string())
+            .collect::<Vec<_>>()
+            .join(";");
+    let note = p.note.replace([',', '\n'], ";");
+    format!(
+        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+        p.index,
+        p.i,
+        p.j,
+        p.a,
+        p.b,
+        p.found,
+        p.gait,
+        p.stable,
+        p.max_multiplier,
+        p.velocity,
+        p.specific_resistance,
+        p.step_length,
+        p.step_time,
+        z,
+        note
+    )
+}
+
+/// Read a line of `<name>.csv` (or of a partial file) back: the inverse of [`atlas_row`]. The gait
+/// must be one of [`atlas::GAIT_NAMES`], `none` exactly when no fixed point was found.
+pub(crate) fn parse_atlas_row(line: &str) -> Result<AtlasPoint, String> {
+    let f: Vec<&str> = line.splitn(15, ',').collect();
+    if f.len() != 15 {
+        return Err(format!("{} fields, expected 15", f.len()));
+    }
+    let u = |s: &str| {
+        s.parse::<usize>()
+            .map_err(|_| format!("`{s}` is not a count"))
+    };
+    let x = |s: &str| {
+        s.parse::<f64>()
+            .map_err(|_| format!("`{s}` is not a number"))
+    };
+    let bo = |s: &str| {
+        s.parse::<bool>()
+            .map_err(|_| format!("`{s}` is not true or false"))
+    };
+    let z = if f[13].is_empty() {
+        vec![]
+    } else {
+        f[13].split(';').map(x).collect::<Result<Vec<_>, _>>()?
+    };
+    let found = bo(f[5])?;
+    let gait = f[6];
+    if !atlas::GAIT_NAMES.contains(&gait) {
+        return Err(format!(
+            "gait `{gait}` is not one of {}",
+            atlas::GAIT_NAMES.join(", ")
+        ));
+    }
+    if found == (gait == "none") {
+        return Err(format!("gait `{gait}` with found = {found}"));
+    }
+    Ok(AtlasPoint {
+        index: u(f[0])?,
+        i: u(f[1])?,
+        j: u(f[2])?,
+        a: x(f[3])?,
+        b: x(f[4])?,
+        found,
+        gait: gait.to_string(),
+        stable: bo(f[7])?,
+        max_multiplier: x(f[8])?,
+        velocity: x(f[9])?,
+        specific_resistance: x(f[10])?,
+        step_length: x(f[11])?,
+        step_time: x(f[12])?,
+        z,
+        note: f[14].to_string(),
+    })
+}
+
+/// The points as CSV (one header row; `z` semicolon separated).
+pub(crate) fn atlas_csv(a: &Atlas) -> String {
+    let mut s = String::from(HEADER);
+    s.push('\n');
+    for p in &a.points {
+        s.push_str(&atlas_row(p));
+        s.push('\n');
+    }
+    s
 }
 
 fn io(p: &Path) -> impl Fn(std::io::Error) -> UserError + '_ {
@@ -122,68 +296,4 @@ pub(crate) fn merge<G: GridResult>(
 }
 
 #[cfg(test)]
-mod tests {
-    //! Moved from `gait-search/tests/basin_determinism.rs` with the file I/O: a basin run as
-    //! three shards, each written and read back, and merged must equal the single run exactly
-    //! (the CSV text, byte for byte). The simplest walker at gamma = 0.009 around its fixed
-    //! point.
-    use super::*;
-    use gait_search::basin::{compute_basin, BasinSpec};
-    use gait_search::grid::Shard;
-    use gait_search::{find_fixed_point, NewtonOptions, SimplestOptions, SimplestWalker};
-
-    fn setup() -> (SimplestWalker, Vec<f64>, BasinSpec) {
-        let exact = SimplestWalker::new(0.009).unwrap();
-        let fp = find_fixed_point(
-            &exact,
-            &SimplestWalker::asymptotic_gait(0.009),
-            &NewtonOptions::default(),
-        )
-        .unwrap();
-        let opts = SimplestOptions {
-            rtol: 1e-9,
-            atol: 1e-9,
-            ..Default::default()
-        };
-        let coarse = SimplestWalker::with_options(0.009, opts).unwrap();
-        let spec = BasinSpec {
-            axes: [0, 1],
-            lo: [fp.z[0] - 0.03, fp.z[1] - 0.06],
-            hi: [fp.z[0] + 0.03, fp.z[1] + 0.06],
-            n: [9, 9],
-            max_steps: 25,
-            tol: 1e-4,
-        };
-        (coarse, fp.z, spec)
-    }
-
-    #[test]
-    fn three_merged_shards_equal_one_run() {
-        let (map, z, spec) = setup();
-        let whole = compute_basin(&map, &z, &spec, None, &|_| {}).unwrap();
-        let dir = std::env::temp_dir().join(format!("biped-basin-shards-{}", std::process::id()));
-        let mut parts = Vec::new();
-        for k in 1..=3 {
-            let shard = Shard { k, n: 3 };
-            let b = compute_basin(&map, &z, &spec, Some(shard), &|_| {}).unwrap();
-            assert!(b.cells.iter().all(|c| shard.owns(c.index)));
-            let d = dir.join(format!("s{k}"));
-            write(&b, &d, "basin").unwrap();
-            parts.push(read::<Basin>(&d, "basin").unwrap());
-        }
-        let merged = Basin::merge(parts.clone()).unwrap();
-        assert_eq!(merged.to_csv(), whole.to_csv());
-        assert_eq!(
-            merged,
-            Basin {
-                cells: whole.cells.clone(),
-                ..whole.clone()
-            }
-        );
-        // Incomplete or doubled sets are refused.
-        assert!(Basin::merge(parts[..2].to_vec()).is_err());
-        let mut twice = parts.clone();
-        twice[2] = parts[1].clone();
-        assert!(Basin::merge(twice).is_err());
-    }
-}
+mod tests;

@@ -295,7 +295,7 @@ pub fn compute_atlas<F: MapFactory>(
 }
 
 /// [`compute_atlas`] continuing a checkpointed run: the rows whose points are all in `done`
-/// (read back from a partial file, [`parse_row`]) are taken as they are, the other rows of the
+/// (read back from a partial file, the CLI's `parse_atlas_row`) are taken as they are, the other rows of the
 /// shard are computed whole (a row's points seed each other, so a row is the unit), each
 /// handed to `finished` as soon as it is done (from any thread). Rows are independent, so the
 /// result is the same, bit for bit, as an uninterrupted run's. Points of a row left
@@ -389,103 +389,7 @@ pub fn compute_atlas_resuming<F: MapFactory>(
 /// The gait labels an atlas point can hold: `none` (no fixed point), `1`..`5`, `other`.
 pub const GAIT_NAMES: [&str; 7] = ["none", "1", "2", "3", "4", "5", "other"];
 
-/// One point as a line of `<name>.csv` (without the newline; `z` semicolon separated, commas
-/// and newlines of the note replaced by `;`).
-pub fn row(p: &AtlasPoint) -> String {
-    let z =
-        p.z.iter()
-            .map(|v| v.to_string())
-            .collect::<Vec<_>>()
-            .join(";");
-    let note = p.note.replace([',', '\n'], ";");
-    format!(
-        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-        p.index,
-        p.i,
-        p.j,
-        p.a,
-        p.b,
-        p.found,
-        p.gait,
-        p.stable,
-        p.max_multiplier,
-        p.velocity,
-        p.specific_resistance,
-        p.step_length,
-        p.step_time,
-        z,
-        note
-    )
-}
-
-/// Read a line of `<name>.csv` (or of a partial file) back: the inverse of [`row`]. The gait
-/// must be one of [`GAIT_NAMES`], `none` exactly when no fixed point was found.
-pub fn parse_row(line: &str) -> Result<AtlasPoint, String> {
-    let f: Vec<&str> = line.splitn(15, ',').collect();
-    if f.len() != 15 {
-        return Err(format!("{} fields, expected 15", f.len()));
-    }
-    let u = |s: &str| {
-        s.parse::<usize>()
-            .map_err(|_| format!("`{s}` is not a count"))
-    };
-    let x = |s: &str| {
-        s.parse::<f64>()
-            .map_err(|_| format!("`{s}` is not a number"))
-    };
-    let bo = |s: &str| {
-        s.parse::<bool>()
-            .map_err(|_| format!("`{s}` is not true or false"))
-    };
-    let z = if f[13].is_empty() {
-        vec![]
-    } else {
-        f[13].split(';').map(x).collect::<Result<Vec<_>, _>>()?
-    };
-    let found = bo(f[5])?;
-    let gait = f[6];
-    if !GAIT_NAMES.contains(&gait) {
-        return Err(format!(
-            "gait `{gait}` is not one of {}",
-            GAIT_NAMES.join(", ")
-        ));
-    }
-    if found == (gait == "none") {
-        return Err(format!("gait `{gait}` with found = {found}"));
-    }
-    Ok(AtlasPoint {
-        index: u(f[0])?,
-        i: u(f[1])?,
-        j: u(f[2])?,
-        a: x(f[3])?,
-        b: x(f[4])?,
-        found,
-        gait: gait.to_string(),
-        stable: bo(f[7])?,
-        max_multiplier: x(f[8])?,
-        velocity: x(f[9])?,
-        specific_resistance: x(f[10])?,
-        step_length: x(f[11])?,
-        step_time: x(f[12])?,
-        z,
-        note: f[14].to_string(),
-    })
-}
-
-const HEADER: &str = "index,i,j,a,b,found,gait,stable,max_multiplier,velocity,specific_resistance,step_length,step_time,z,note";
-
 impl Atlas {
-    /// The points as CSV (one header row; `z` semicolon separated).
-    pub fn to_csv(&self) -> String {
-        let mut s = String::from(HEADER);
-        s.push('\n');
-        for p in &self.points {
-            s.push_str(&row(p));
-            s.push('\n');
-        }
-        s
-    }
-
     /// Join shards into the unsharded atlas.
     pub fn merge(parts: Vec<Atlas>) -> Result<Atlas, AtlasError> {
         Atlas::merge_labelled(

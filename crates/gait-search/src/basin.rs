@@ -273,7 +273,7 @@ pub fn compute_basin<M: StepMap + ?Sized>(
 }
 
 /// [`compute_basin`] continuing a checkpointed run: the cells in `done` (read back from a
-/// partial file, [`parse_row`]) are taken as they are, only the missing grid points of the
+/// partial file, the CLI's `parse_basin_row`) are taken as they are, only the missing grid points of the
 /// shard are computed, each handed to `finished` as soon as it is (from any thread, e.g. to
 /// append it to the partial file). Every cell is computed on its own, so the result is the
 /// same, bit for bit, as an uninterrupted run's. A cell of `done` that is not a grid point of
@@ -394,66 +394,6 @@ pub fn outcome_classes() -> Vec<&'static str> {
     v
 }
 
-/// One cell as a line of `basin.csv` (without the newline); `max_steps` is written as the
-/// steps of an `other` cell.
-pub fn row(c: &Cell, max_steps: usize) -> String {
-    let steps = match &c.outcome {
-        CellOutcome::Converged { steps } => *steps,
-        CellOutcome::Failed { step, .. } => *step,
-        CellOutcome::Other => max_steps,
-    };
-    format!(
-        "{},{},{},{},{},{},{}",
-        c.index,
-        c.i,
-        c.j,
-        c.a,
-        c.b,
-        c.outcome.class(),
-        steps
-    )
-}
-
-/// Read a line of `basin.csv` (or of a partial file) back: the inverse of [`row`]. The
-/// outcome must be one of [`outcome_classes`].
-pub fn parse_row(line: &str) -> Result<Cell, String> {
-    let f: Vec<&str> = line.split(',').collect();
-    if f.len() != 7 {
-        return Err(format!("{} fields, expected 7", f.len()));
-    }
-    let p = |s: &str| {
-        s.parse::<usize>()
-            .map_err(|_| format!("`{s}` is not a count"))
-    };
-    let x = |s: &str| {
-        s.parse::<f64>()
-            .map_err(|_| format!("`{s}` is not a number"))
-    };
-    let steps = p(f[6])?;
-    let outcome = match f[5] {
-        "converged" => CellOutcome::Converged { steps },
-        "other" => CellOutcome::Other,
-        kind if outcome_classes().contains(&kind) => CellOutcome::Failed {
-            kind: kind.to_string(),
-            step: steps,
-        },
-        kind => {
-            return Err(format!(
-                "outcome `{kind}` is not one of {}",
-                outcome_classes().join(", ")
-            ))
-        }
-    };
-    Ok(Cell {
-        index: p(f[0])?,
-        i: p(f[1])?,
-        j: p(f[2])?,
-        a: x(f[3])?,
-        b: x(f[4])?,
-        outcome,
-    })
-}
-
 impl Basin {
     /// Fraction of the grid points (of this shard) that converged.
     pub fn converged_fraction(&self) -> f64 {
@@ -480,26 +420,6 @@ impl Basin {
         }
         t.sort();
         t
-    }
-
-    /// The cells as CSV: `index,i,j,<axis a>,<axis b>,outcome,steps`.
-    pub fn to_csv(&self) -> String {
-        let a = self
-            .names
-            .get(self.spec.axes[0])
-            .cloned()
-            .unwrap_or_default();
-        let b = self
-            .names
-            .get(self.spec.axes[1])
-            .cloned()
-            .unwrap_or_default();
-        let mut s = format!("index,i,j,{a},{b},outcome,steps\n");
-        for c in &self.cells {
-            s.push_str(&row(c, self.spec.max_steps));
-            s.push('\n');
-        }
-        s
     }
 
     /// Join shard results into the unsharded basin: same specification, fixed point and shard

@@ -1,13 +1,12 @@
 //! Continuation and sweeps on the compass gait (MODEL.md 9), whose passive gait exists on a
 //! range of slopes: continuing it from 0.0525 down to 0.04 rad follows one branch with no fold,
 //! every point a fixed point (residual within Newton's tolerance), the step shortening as the
-//! slope flattens (less energy to spend per step). A sweep over the same slopes, computed each
-//! value on its own, finds the same fixed points; as three shards merged, exactly the same.
+//! slope flattens (less energy to spend per step). (A sweep over the same slopes as three
+//! shards merged gives exactly the whole sweep: `crates/cli/src/grid_io/tests.rs`, beside the
+//! CSV it compares.)
 
 use contact_phases::WalkerConfig;
-use gait_search::atlas::{compute_atlas, Atlas, AtlasSpec, Axis};
 use gait_search::continuation::{continue_branch, BranchEnd, ContinuationSpec};
-use gait_search::grid::Shard;
 use gait_search::{NewtonOptions, WalkerMapOptions};
 
 fn map_opts() -> WalkerMapOptions {
@@ -48,33 +47,4 @@ fn compass_gait_branch_over_slope() {
         );
         assert!(w[1].stable);
     }
-}
-
-#[test]
-fn sweep_shards_merge_to_the_whole() {
-    let base = WalkerConfig::preset("compass-gait").unwrap();
-    let spec = AtlasSpec {
-        axes: vec![Axis {
-            path: "slope".into(),
-            values: vec![0.045, 0.05, 0.055],
-        }],
-        ties: vec![],
-        newton: NewtonOptions {
-            tol: 1e-10,
-            ..Default::default()
-        },
-        map: map_opts(),
-        settle_steps: 5,
-    };
-    let whole = compute_atlas(&base, &spec, None, &|_| {}).unwrap();
-    assert!(
-        whole.points.iter().all(|p| p.found && p.stable),
-        "{:?}",
-        whole.points
-    );
-    let parts: Vec<Atlas> = (1..=3)
-        .map(|k| compute_atlas(&base, &spec, Some(Shard { k, n: 3 }), &|_| {}).unwrap())
-        .collect();
-    let merged = Atlas::merge(parts).unwrap();
-    assert_eq!(merged.to_csv(), whole.to_csv());
 }
