@@ -37,13 +37,13 @@ pub struct ActuationArgs {
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Homotopy stages in stiffness (1 ..= 10000).
-    #[arg(long, default_value_t = 10, value_parser = budget)]
+    #[arg(long, default_value_t = 10, value_parser = check::steps)]
     stages: usize,
     /// Evaluations at the target stiffness (1 ..= 10000).
-    #[arg(long, default_value_t = 240, value_parser = budget)]
+    #[arg(long, default_value_t = 240, value_parser = check::steps)]
     budget: usize,
     /// Most evaluations spent adapting the schedule at one homotopy step (1 ..= 10000).
-    #[arg(long, default_value_t = 48, value_parser = budget)]
+    #[arg(long, default_value_t = 48, value_parser = check::steps)]
     stage_budget: usize,
     /// Initial step of the evolution strategy, N m.
     #[arg(long, default_value_t = 0.3, value_parser = check::positive)]
@@ -58,15 +58,6 @@ pub struct ActuationArgs {
     /// Print the result as JSON.
     #[arg(long)]
     json: bool,
-}
-
-pub(crate) fn budget(s: &str) -> Result<usize, String> {
-    let n = check::count(s)?;
-    if n > 10_000 {
-        Err("must be at most 10000".into())
-    } else {
-        Ok(n)
-    }
 }
 
 /// `biped search-actuation`.

@@ -35,7 +35,7 @@ pub struct AtlasArgs {
     #[arg(long)]
     tie: Vec<String>,
     /// Steps simulated for the last seed (at most 10000).
-    #[arg(long, default_value_t = 10, value_parser = settle_steps)]
+    #[arg(long, default_value_t = 10, value_parser = check::steps0)]
     settle: usize,
     /// Only this slice of the rows: K/N.
     #[arg(long)]
@@ -50,15 +50,6 @@ pub struct AtlasArgs {
     /// Print a JSON summary.
     #[arg(long)]
     json: bool,
-}
-
-pub(crate) fn settle_steps(s: &str) -> Result<usize, String> {
-    let n = check::count0(s)?;
-    if n > 10_000 {
-        Err("must be at most 10000".into())
-    } else {
-        Ok(n)
-    }
 }
 
 pub(crate) fn axis_arg(flag: &str, text: &str) -> Result<Axis, UserError> {

@@ -34,7 +34,7 @@ pub struct BasinArgs {
     #[arg(long, allow_hyphen_values = true)]
     y: Option<String>,
     /// Steps iterated from each grid point (1 ..= 10000).
-    #[arg(long, default_value_t = 15, value_parser = basin_steps)]
+    #[arg(long, default_value_t = 15, value_parser = check::steps)]
     steps: usize,
     /// Converged: back within this distance of z* (max norm), 1e-12 ..= 0.1.
     #[arg(long, default_value_t = 1e-4, value_parser = check::conv_tol)]
@@ -55,15 +55,6 @@ pub struct BasinArgs {
     /// Print a JSON summary.
     #[arg(long)]
     json: bool,
-}
-
-pub(crate) fn basin_steps(s: &str) -> Result<usize, String> {
-    let n = check::count(s)?;
-    if n > 10_000 {
-        Err("must be at most 10000".into())
-    } else {
-        Ok(n)
-    }
 }
 
 /// `biped basin`.

@@ -77,6 +77,30 @@ pub fn count0(s: &str) -> Result<usize, String> {
     integer(s)
 }
 
+/// `n`, unless it is over `max`.
+fn at_most(n: usize, max: usize) -> Result<usize, String> {
+    if n > max {
+        Err(format!("must be at most {max}"))
+    } else {
+        Ok(n)
+    }
+}
+
+/// Steps or evaluations: 1 ..= 10000.
+pub fn steps(s: &str) -> Result<usize, String> {
+    at_most(count(s)?, 10_000)
+}
+
+/// Steps that may be none: 0 ..= 10000.
+pub fn steps0(s: &str) -> Result<usize, String> {
+    at_most(count0(s)?, 10_000)
+}
+
+/// Points of a branch: 1 ..= 100000.
+pub fn branch_points(s: &str) -> Result<usize, String> {
+    at_most(count(s)?, 100_000)
+}
+
 /// Largest number of grid points along one axis (basin, atlas, sweep, reproduce).
 pub const MAX_AXIS_POINTS: usize = 1000;
 

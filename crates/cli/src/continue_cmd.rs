@@ -32,7 +32,7 @@ pub struct ContinueArgs {
     #[arg(long, default_value_t = 5.0, value_parser = check::positive)]
     max_step: f64,
     /// Most points (at most 100000).
-    #[arg(long, default_value_t = 500, value_parser = max_points)]
+    #[arg(long, default_value_t = 500, value_parser = check::branch_points)]
     max_points: usize,
     /// Ties, e.g. "ankle.k_b = 1.8 * ankle.k_a" (repeatable).
     #[arg(long)]
@@ -43,15 +43,6 @@ pub struct ContinueArgs {
     /// Print the branch as JSON.
     #[arg(long)]
     json: bool,
-}
-
-pub(crate) fn max_points(s: &str) -> Result<usize, String> {
-    let n = check::count(s)?;
-    if n > 100_000 {
-        Err("must be at most 100000".into())
-    } else {
-        Ok(n)
-    }
 }
 
 /// `biped continue`.

@@ -27,20 +27,11 @@ pub struct ReproduceArgs {
     #[arg(long, default_value_t = 13, value_parser = crate::check::axis_points)]
     basin_n: usize,
     /// Steps iterated per basin point (1 ..= 10000).
-    #[arg(long, default_value_t = 8, value_parser = basin_steps)]
+    #[arg(long, default_value_t = 8, value_parser = crate::check::steps)]
     basin_steps: usize,
     /// Quick run: no atlas, 7 x 7 basins (for a first look); not with --atlas-n or --basin-n.
     #[arg(long, conflicts_with_all = ["atlas_n", "basin_n"])]
     quick: bool,
-}
-
-fn basin_steps(s: &str) -> Result<usize, String> {
-    let n = crate::check::count(s)?;
-    if n > 10_000 {
-        Err("must be at most 10000".into())
-    } else {
-        Ok(n)
-    }
 }
 
 /// The paper's numbers (section 4; MODEL.md 5).
