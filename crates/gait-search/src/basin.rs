@@ -458,10 +458,8 @@ impl ShardedGrid for Basin {
     fn same_grid(&self, other: &Self) -> bool {
         self.spec == other.spec && self.z_star == other.z_star && self.names == other.names
     }
-    fn check(&self) -> Result<(), String> {
-        self.spec
-            .validate(self.names.len(), &self.z_star)
-            .map_err(|e| e.to_string())
+    fn check(&self) -> Result<(), BasinError> {
+        self.spec.validate(self.names.len(), &self.z_star)
     }
     fn len(&self) -> usize {
         self.spec.len()

@@ -83,8 +83,9 @@ pub trait ShardedGrid: Sized {
     fn provenance(&self) -> &Option<Provenance>;
     /// Whether `other` is a part of the same grid (specification, axes, ...).
     fn same_grid(&self, other: &Self) -> bool;
-    /// Whether the grid itself is sound (checked on the first part before merging).
-    fn check(&self) -> Result<(), String> {
+    /// Whether the grid itself is sound (checked on the first part before merging): a basin's
+    /// specification is validated; other grids have nothing to check.
+    fn check(&self) -> Result<(), crate::basin::BasinError> {
         Ok(())
     }
     /// Number of grid points.
@@ -112,12 +113,13 @@ pub enum MergeError {
     #[error("nothing to merge")]
     Empty,
     /// The first part's grid is not sound.
-    #[error("{part}: {reason}")]
+    #[error("{part}: {source}")]
     Unsound {
         /// The part.
         part: String,
         /// What is wrong.
-        reason: String,
+        #[source]
+        source: Box<crate::basin::BasinError>,
     },
     /// A part of another grid than the first's.
     #[error("{part}: another {what} than {first}'s")]
@@ -204,9 +206,9 @@ pub enum MergeError {
 /// point of its own shard, and every grid point exactly once.
 pub fn merge_labelled<G: ShardedGrid>(mut parts: Vec<(String, G)>) -> Result<G, MergeError> {
     let first_label = parts.first().ok_or(MergeError::Empty)?.0.clone();
-    parts[0].1.check().map_err(|reason| MergeError::Unsound {
+    parts[0].1.check().map_err(|e| MergeError::Unsound {
         part: first_label.clone(),
-        reason,
+        source: Box::new(e),
     })?;
     let taken: Vec<Vec<G::Item>> = parts.iter_mut().map(|(_, p)| p.take_items()).collect();
     let first = &parts[0].1;
@@ -298,5 +300,37 @@ mod tests {
         assert!(Shard::parse("4/3").is_err());
         assert!(Shard::parse("1-3").is_err());
         assert_eq!(linspace(0.0, 1.0, 3), vec![0.0, 0.5, 1.0]);
+    }
+
+    /// A part whose basin specification is not sound is refused by name, its reason the
+    /// validation's error.
+    #[test]
+    fn an_unsound_first_part_is_refused_with_its_reason() {
+        use crate::basin::{Basin, BasinError, BasinSpec};
+        let b = Basin {
+            spec: BasinSpec {
+                axes: [0, 1],
+                lo: [0.0, 0.0],
+                hi: [1.0, 1.0],
+                n: [0, 2],
+                max_steps: 1,
+                tol: 1e-3,
+            },
+            names: vec!["a".into(), "b".into()],
+            z_star: vec![0.0, 0.0],
+            shard: None,
+            provenance: None,
+            cells: vec![],
+        };
+        let e = merge_labelled(vec![("dir1".to_string(), b)]).unwrap_err();
+        assert!(
+            matches!(&e, MergeError::Unsound { part, source }
+                if part == "dir1" && matches!(**source, BasinError::Points { axis: 0, n: 0 })),
+            "{e:?}"
+        );
+        assert_eq!(
+            e.to_string(),
+            "dir1: invalid basin specification: 0 grid points on axis 0"
+        );
     }
 }
