@@ -6,7 +6,9 @@ use std::path::PathBuf;
 use clap::Args;
 use contact_phases::WalkerConfig;
 use gait_search::atlas::{compute_atlas_resuming, Atlas, AtlasPoint, AtlasSpec, Axis};
-use gait_search::checkpoint::{fingerprint, Header, Provenance};
+use gait_search::checkpoint::{fingerprint, Provenance};
+
+use crate::checkpoint::Header;
 use gait_search::grid::linspace;
 use gait_search::params::Tie;
 use gait_search::MapFactory;

@@ -4,7 +4,9 @@ use std::path::PathBuf;
 
 use clap::Args;
 use gait_search::basin::{compute_basin_resuming, Basin, BasinSpec, Cell};
-use gait_search::checkpoint::{fingerprint, Header, Provenance};
+use gait_search::checkpoint::{fingerprint, Provenance};
+
+use crate::checkpoint::Header;
 use gait_search::{find_fixed_point, SectionMap, SimplestWalker, WalkerMap};
 
 use crate::grid_cmd::{

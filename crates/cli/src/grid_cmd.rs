@@ -7,7 +7,9 @@ use std::path::Path;
 use contact_phases::WalkerConfig;
 use gait_search::atlas::Atlas;
 use gait_search::basin::Basin;
-use gait_search::checkpoint::{self, Header, Partial, Provenance};
+use gait_search::checkpoint::Provenance;
+
+use crate::checkpoint::{self, Header, Partial};
 use gait_search::grid::Shard;
 use gait_search::params::Tie;
 use serde_json::json;

@@ -291,7 +291,7 @@ pub(crate) fn merge<G: GridResult>(
         .map_err(|e| UserError(format!("cannot merge: {e}")))?;
     write(&g, out, name)?;
     g.picture(&out.join(name), title(g.provenance_of()))?;
-    gait_search::checkpoint::finish(out, name).map_err(|e| UserError(e.to_string()))?;
+    crate::checkpoint::finish(out, name).map_err(|e| UserError(e.to_string()))?;
     g.summary(out, name, false)
 }
 

@@ -5,6 +5,7 @@ mod actuation_cmd;
 mod atlas_cmd;
 mod basin_cmd;
 mod check;
+mod checkpoint;
 mod continue_cmd;
 mod fixed_point_cmd;
 mod grid_cmd;

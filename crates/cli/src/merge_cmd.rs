@@ -5,9 +5,8 @@ use std::path::{Path, PathBuf};
 use clap::Args;
 use gait_search::atlas::Atlas;
 use gait_search::basin::Basin;
-use gait_search::checkpoint::{self};
 
-use crate::{grid_io, UserError};
+use crate::{checkpoint, grid_io, UserError};
 
 /// Arguments of `biped merge`.
 #[derive(Args, Debug)]

@@ -29,8 +29,10 @@
 //! - [`continuation`]: fixed points continued along a configuration field ([`params`]: fields
 //!   by path, ties between them); [`basin`]: basin-of-attraction slices; [`atlas`]: gait maps
 //!   over two fields and sweeps over one; [`grid`]: shards `K/N` for running them as job
-//!   arrays and merging the parts bit for bit; [`checkpoint`]: their finished points on disk
-//!   as they finish, to resume a killed run to exactly the uninterrupted result;
+//!   arrays and merging the parts bit for bit (one merge for every grid); [`checkpoint`]: a
+//!   run's identity, which the CLI's checkpoints (finished points on disk as they finish, to
+//!   resume a killed run to exactly the uninterrupted result) and merges check. The library
+//!   reads and writes no files: grid files and checkpoints are the CLI's;
 //! - [`study`]: the reproduction of the paper's section 4 as a typed [`study::Study`] that
 //!   the library runs (what `biped reproduce` renders).
 //!
