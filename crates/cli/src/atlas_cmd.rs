@@ -200,8 +200,7 @@ pub(crate) fn run_atlas_with<F: MapFactory + std::fmt::Debug>(
     let stop = StopHook::from_env();
     let record = |row: &[AtlasPoint]| {
         let lines: Vec<String> = row.iter().map(grid_io::atlas_row).collect();
-        partial.append(&lines);
-        stop.count(lines.len());
+        stop.append(&partial, &lines);
     };
     let mut atlas = compute_atlas_resuming(&base, &spec, sh, done, &record, &tick).map_err(user)?;
     if let Some(p) = pb {

@@ -191,8 +191,7 @@ pub fn basin(args: &BasinArgs) -> Result<String, UserError> {
     let stop = StopHook::from_env();
     let max_steps = spec.max_steps;
     let record = |c: &Cell| {
-        partial.append(&[grid_io::basin_row(c, max_steps)]);
-        stop.count(1);
+        stop.append(&partial, &[grid_io::basin_row(c, max_steps)]);
     };
     let mut b =
         compute_basin_resuming(coarse.map(), z, &spec, sh, done, &record, &tick).map_err(user)?;

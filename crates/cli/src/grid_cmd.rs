@@ -146,10 +146,12 @@ pub(crate) fn finish_checkpoint(
 }
 
 /// A test hook standing in for a kill: with `BIPED_CHECKPOINT_STOP_AFTER=N` in the
-/// environment, a grid run exits (status 3) as soon as N points are in its partial file.
+/// environment, a grid run exits (status 3) as soon as N points are in its partial file, and
+/// no thread appends after that (the append, the count and the exit are under one lock:
+/// otherwise another thread's row could land between the last counted append and the exit).
 pub(crate) struct StopHook {
     after: Option<usize>,
-    written: std::sync::atomic::AtomicUsize,
+    written: std::sync::Mutex<usize>,
 }
 
 impl StopHook {
@@ -158,20 +160,28 @@ impl StopHook {
             after: std::env::var("BIPED_CHECKPOINT_STOP_AFTER")
                 .ok()
                 .and_then(|v| v.parse().ok()),
-            written: std::sync::atomic::AtomicUsize::new(0),
+            written: std::sync::Mutex::new(0),
         }
     }
 
-    pub(crate) fn count(&self, n: usize) {
-        if let Some(after) = self.after {
-            let total = self
-                .written
-                .fetch_add(n, std::sync::atomic::Ordering::SeqCst)
-                + n;
-            if total >= after {
-                eprintln!("BIPED_CHECKPOINT_STOP_AFTER={after}: stopping after {total} points");
-                std::process::exit(3);
-            }
+    /// Append finished points' `lines` to the partial file, and stop if the hook says so.
+    pub(crate) fn append(&self, partial: &Partial, lines: &[String]) {
+        let Some(after) = self.after else {
+            partial.append(lines);
+            return;
+        };
+        let mut written = match self.written.lock() {
+            Ok(w) => w,
+            Err(poisoned) => poisoned.into_inner(),
+        };
+        partial.append(lines);
+        *written += lines.len();
+        if *written >= after {
+            eprintln!(
+                "BIPED_CHECKPOINT_STOP_AFTER={after}: stopping after {} points",
+                *written
+            );
+            std::process::exit(3);
         }
     }
 }
