@@ -201,3 +201,47 @@ fn the_gait5_walker_without_its_heel_rock_fails_its_margin_at_the_pulling_toe() 
     assert!(m.margin < -0.05, "{} = {}", m.binding, m.margin);
     assert_eq!(m.binding.t, 0.0);
 }
+
+#[test]
+fn the_best_margin_search_keeps_a_solved_orbit_and_never_loses_margin() {
+    use contact_phases::PaperLabel;
+    use gait_search::imposed::{best_margin, BestMarginOptions};
+    // gait5's own sequence with the torques of B, D and E free, 6 solves.
+    let Case { model, guess, .. } = case("gait5");
+    let sim = model.simulator().clone();
+    let spec = model.spec().clone();
+    let free = vec![PaperLabel::B, PaperLabel::D, PaperLabel::E];
+    let hip = sim.config().hip_torque;
+    let mass = sim.walker().params().total_mass;
+    let mut model = ImposedWalker::new(sim, spec, free);
+    let mut start = guess;
+    start.p = vec![hip.b, hip.d, hip.e];
+    let opts = BestMarginOptions {
+        budget: 6,
+        ..BestMarginOptions::default_for(3, mass)
+    };
+    let best = best_margin(&mut model, &start, &opts).unwrap();
+    eprintln!(
+        "start margin {:.5}, best {:.5} at {} with torques {:?} ({} solves)",
+        best.start_margin, best.margins.margin, best.margins.binding, best.orbit.p, best.solves
+    );
+    assert!(best.margins.margin >= best.start_margin);
+    assert!(best.solves <= 6);
+    for (p, (lo, hi)) in best.orbit.p.iter().zip(&opts.bounds) {
+        assert!(lo <= p && p <= hi);
+    }
+    // The orbit is a solution at its torques.
+    model.pin(Some(best.orbit.p.clone()));
+    let f = gait_search::shooting::residuals(&model, &best.orbit).unwrap();
+    assert!(
+        f.iter().all(|v| v.abs() < 1e-9),
+        "{:e}",
+        f.iter().fold(0.0f64, |m, v| m.max(v.abs()))
+    );
+    // A wrong bound count is a typed error.
+    let bad = BestMarginOptions {
+        bounds: vec![(0.0, 1.0)],
+        ..opts
+    };
+    assert!(best_margin(&mut model, &start, &bad).is_err());
+}

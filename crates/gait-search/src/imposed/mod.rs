@@ -66,9 +66,13 @@ pub struct ImposedWalker {
     spec: SequenceSpec,
     free: Vec<PaperLabel>,
     plan: Vec<[AnkleMode; 2]>,
+    /// Values the free torques are held at (extra equations `p - pinned = 0`), if any.
+    pinned: Option<Vec<f64>>,
 }
 
+mod best;
 mod margin;
+pub use best::{best_margin, BestMargin, BestMarginError, BestMarginOptions};
 pub use margin::{MarginEntry, MarginOptions, Margins, Quantity};
 
 /// A segment's phase system with only the guards a shot acts on (the ankle's switch to mode
@@ -173,6 +177,7 @@ impl ImposedWalker {
             spec,
             free,
             plan,
+            pinned: None,
         }
     }
 
@@ -184,6 +189,17 @@ impl ImposedWalker {
     /// The imposed sequence.
     pub fn spec(&self) -> &SequenceSpec {
         &self.spec
+    }
+
+    /// The labels whose hip torques are free parameters, in the order of `Orbit::p`.
+    pub fn free_labels(&self) -> &[PaperLabel] {
+        &self.free
+    }
+
+    /// Hold the free torques at `values` (one extra equation each: the system is square again
+    /// and its orbit a function of them), or let them go (`None`).
+    pub fn pin(&mut self, values: Option<Vec<f64>>) {
+        self.pinned = values.filter(|v| v.len() == self.free.len());
     }
 
     fn walker(&self) -> &Walker {
@@ -626,6 +642,19 @@ impl Segments for ImposedWalker {
 
     fn free(&self) -> usize {
         self.free.len()
+    }
+
+    fn extra(&self) -> usize {
+        self.pinned.as_ref().map_or(0, Vec::len)
+    }
+
+    fn extra_residuals(&self, orbit: &Orbit, out: &mut [f64]) -> Result<(), ImposedError> {
+        if let Some(v) = &self.pinned {
+            for ((o, p), v) in out.iter_mut().zip(&orbit.p).zip(v) {
+                *o = p - v;
+            }
+        }
+        Ok(())
     }
 
     fn shoot(
