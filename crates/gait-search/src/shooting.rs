@@ -69,8 +69,8 @@ pub trait Segments {
         0
     }
 
-    /// The extra equations' residuals at `orbit` (cheap: no shots; evaluated for every
-    /// Jacobian column).
+    /// The extra equations' residuals at `orbit`. Evaluated for every Jacobian column: keep it
+    /// cheap.
     fn extra_residuals(&self, orbit: &Orbit, out: &mut [f64]) -> Result<(), Self::Error> {
         let _ = (orbit, out);
         Ok(())

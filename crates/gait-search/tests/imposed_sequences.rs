@@ -245,3 +245,57 @@ fn the_best_margin_search_keeps_a_solved_orbit_and_never_loses_margin() {
     };
     assert!(best_margin(&mut model, &start, &bad).is_err());
 }
+
+#[test]
+fn targets_step_length_and_velocity_agree_with_the_free_engine_and_can_be_imposed() {
+    use contact_phases::PaperLabel;
+    use gait_search::imposed::Target;
+    // The step length and time of the gait5 orbit are the free engine's.
+    let Case {
+        mut model, guess, ..
+    } = case("gait5");
+    let sol = solve_imposed(&mut model, &guess, &ShootingOptions::default()).unwrap();
+    let section = model.section_state(&sol.orbit).unwrap();
+    let (rec, _) = model.simulator().step(&section).unwrap();
+    let length = model.step_length(&sol.orbit).unwrap();
+    assert!(
+        (length - rec.step_length.unwrap()).abs() < 1e-9,
+        "{length} vs {:?}",
+        rec.step_length
+    );
+    assert!((sol.orbit.period() - rec.step_time).abs() < 1e-9);
+    // The compass gait 2% faster, with its hip torque free to make it so (its one phase has
+    // no paper label: it takes the schedule's B torque).
+    let Case {
+        mut model, guess, ..
+    } = case("compass-gait");
+    let sol = solve_imposed(&mut model, &guess, &ShootingOptions::default()).unwrap();
+    let v0 = model.step_length(&sol.orbit).unwrap() / sol.orbit.period();
+    let v = 1.02 * v0;
+    let sim = model.simulator().clone();
+    let spec = model.spec().clone();
+    let b0 = sim.config().hip_torque.b;
+    let mut fast = ImposedWalker::new(sim, spec, vec![PaperLabel::B]);
+    fast.set_targets(vec![(Target::Velocity, v)]);
+    let mut g = sol.orbit.clone();
+    g.p = vec![b0];
+    let s2 = solve_imposed(&mut fast, &g, &ShootingOptions::default()).unwrap();
+    assert!(s2.converged(), "{:?} {:e}", s2.stop, s2.residual);
+    let v2 = fast.step_length(&s2.orbit).unwrap() / s2.orbit.period();
+    assert!((v2 - v).abs() < 1e-9, "{v2} vs {v}");
+    assert!(s2.orbit.p[0] != b0);
+    eprintln!(
+        "compass velocity {v0:.5} -> {v2:.5} l/s with hip torque {:.5} N m",
+        s2.orbit.p[0]
+    );
+    // The free engine with that torque walks the same orbit.
+    let mut cfg = fast.simulator().config().clone();
+    cfg.hip_torque.b = s2.orbit.p[0];
+    let sim = contact_phases::Simulator::new(cfg).unwrap();
+    let section = fast.section_state(&s2.orbit).unwrap();
+    let (rec, next) = sim.step(&section).unwrap();
+    let (_, z0) = section_from_state(sim.walker(), &section);
+    let (_, z1) = section_from_state(sim.walker(), &next.unwrap());
+    assert!(distance(&z0, &z1) < 1e-8);
+    assert!((rec.velocity.unwrap() - v).abs() < 1e-8);
+}

@@ -68,6 +68,32 @@ pub struct ImposedWalker {
     plan: Vec<[AnkleMode; 2]>,
     /// Values the free torques are held at (extra equations `p - pinned = 0`), if any.
     pinned: Option<Vec<f64>>,
+    /// Targets of the orbit (extra equations).
+    targets: Vec<(Target, f64)>,
+}
+
+/// A target of an imposed orbit: an extra equation `value = given`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Target {
+    /// The step time, s (the period).
+    StepTime,
+    /// The step length, in leg lengths: the stance ankle's advance over the step.
+    StepLength,
+    /// The velocity, leg lengths per s: step length over step time.
+    Velocity,
+}
+
+impl std::str::FromStr for Target {
+    type Err = ();
+    /// `step_time`, `step_length`, `velocity`.
+    fn from_str(s: &str) -> Result<Self, ()> {
+        match s {
+            "step_time" => Ok(Target::StepTime),
+            "step_length" => Ok(Target::StepLength),
+            "velocity" => Ok(Target::Velocity),
+            _ => Err(()),
+        }
+    }
 }
 
 mod best;
@@ -136,6 +162,8 @@ impl integrators::System for Flow<'_> {
 struct ShotEnd {
     guard: f64,
     next: FullState,
+    /// The swing (leading) ankle's x at the end of the flow, before the transition, m.
+    lead_x: f64,
 }
 
 /// What a traced shot records for the admissibility margins.
@@ -178,6 +206,7 @@ impl ImposedWalker {
             free,
             plan,
             pinned: None,
+            targets: Vec::new(),
         }
     }
 
@@ -194,6 +223,23 @@ impl ImposedWalker {
     /// The labels whose hip torques are free parameters, in the order of `Orbit::p`.
     pub fn free_labels(&self) -> &[PaperLabel] {
         &self.free
+    }
+
+    /// Impose targets on the orbit (each an extra equation; replaces earlier ones). A step
+    /// length or velocity target costs one more shot of the last segment per evaluation.
+    pub fn set_targets(&mut self, targets: Vec<(Target, f64)>) {
+        self.targets = targets;
+    }
+
+    /// The step length of `orbit`, leg lengths: the leading ankle's x at the foot-strike less
+    /// the stance ankle's at the section (as the free engine's step record measures it).
+    pub fn step_length(&self, orbit: &Orbit) -> Result<f64, ImposedError> {
+        let w = self.walker();
+        let last = self.spec.segments.len() - 1;
+        let end = self.shot(last, &orbit.x[last], orbit.t[last], &orbit.p, false, None)?;
+        let s0 = self.state(0, &orbit.x[0])?;
+        let x0 = w.position(Point::Ankle(Leg::One), &s0.q)?[0];
+        Ok((end.lead_x - x0) / w.params().leg_length)
     }
 
     /// Hold the free torques at `values` (one extra equation each: the system is square again
@@ -372,6 +418,7 @@ impl ImposedWalker {
             at.t = t;
             tr.samples.push((t, at));
         }
+        let lead_x = w.position(Point::Ankle(Leg::Two), &s.q)?[0];
         // The guard of the transition, scaled.
         let prm = w.params();
         let mg = prm.total_mass * prm.gravity;
@@ -500,7 +547,11 @@ impl ImposedWalker {
                 }
             }
         }
-        Ok(ShotEnd { guard, next: s })
+        Ok(ShotEnd {
+            guard,
+            next: s,
+            lead_x,
+        })
     }
 
     /// The ankle plan: each segment's start modes, by shooting the segments of `orbit` in
@@ -645,14 +696,30 @@ impl Segments for ImposedWalker {
     }
 
     fn extra(&self) -> usize {
-        self.pinned.as_ref().map_or(0, Vec::len)
+        self.pinned.as_ref().map_or(0, Vec::len) + self.targets.len()
     }
 
     fn extra_residuals(&self, orbit: &Orbit, out: &mut [f64]) -> Result<(), ImposedError> {
+        let mut k = 0;
         if let Some(v) = &self.pinned {
-            for ((o, p), v) in out.iter_mut().zip(&orbit.p).zip(v) {
-                *o = p - v;
+            for (p, v) in orbit.p.iter().zip(v) {
+                out[k] = p - v;
+                k += 1;
             }
+        }
+        let needs_length = self.targets.iter().any(|(t, _)| *t != Target::StepTime);
+        let length = if needs_length {
+            self.step_length(orbit)?
+        } else {
+            0.0
+        };
+        for (t, v) in &self.targets {
+            out[k] = match t {
+                Target::StepTime => orbit.period() - v,
+                Target::StepLength => length - v,
+                Target::Velocity => length / orbit.period() - v,
+            };
+            k += 1;
         }
         Ok(())
     }
