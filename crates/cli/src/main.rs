@@ -8,6 +8,7 @@ mod check;
 mod checkpoint;
 mod continue_cmd;
 mod fixed_point_cmd;
+mod gait_cmd;
 mod grid_cmd;
 mod grid_io;
 mod merge_cmd;
@@ -69,6 +70,10 @@ enum Command {
     /// Reproduce the paper's section 4 from the embedded presets: figures and REPORT.md.
     #[command(allow_negative_numbers = true)]
     Reproduce(reproduce_cmd::ReproduceArgs),
+    /// A gait by its imposed phase sequence: the periodic orbit, its admissibility margin and
+    /// binding constraint, the free engine's check, the multipliers.
+    #[command(allow_negative_numbers = true)]
+    Gait(gait_cmd::GaitArgs),
 }
 
 /// `writeln!` into a `String` (which cannot fail).
@@ -208,6 +213,12 @@ fn main() -> ExitCode {
         Command::Merge(args) => merge_cmd::merge(&args),
         Command::SearchActuation(args) => actuation_cmd::search_actuation(&args),
         Command::Reproduce(args) => reproduce_cmd::reproduce(&args),
+        Command::Gait(args) => gait_cmd::gait(&args).map(|(text, found)| {
+            if !found {
+                code = ExitCode::from(1);
+            }
+            text
+        }),
     };
     match result {
         Ok(text) => {

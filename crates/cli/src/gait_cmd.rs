@@ -1,0 +1,444 @@
+//! `biped gait`: a gait by its imposed phase sequence (issue 12, item 7). The sequence is
+//! imposed, the periodic orbit that follows it solved by multiple shooting, its admissibility
+//! margin computed with the binding constraint named; with `--maximize-margin` the free hip
+//! torques are searched for the best margin. An orbit with a positive margin is handed to
+//! the free engine, which must follow the same sequence back to the same section state, and
+//! its Floquet multipliers come from the free engine's step map.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use contact_phases::record::sequence_text;
+use contact_phases::section::section_names;
+use contact_phases::sequence::SequenceSpec;
+use contact_phases::{section_from_state, ContactKind, PaperLabel, Simulator, WalkerConfig};
+use gait_search::imposed::{
+    best_margin, solve_imposed, BestMarginOptions, ImposedWalker, MarginOptions, Target,
+};
+use gait_search::shooting::{Orbit, ShootingOptions};
+use gait_search::{find_fixed_point, NewtonOptions, StepMap, WalkerMap, WalkerMapOptions};
+use serde_json::{json, Value};
+
+use crate::walker_args::user;
+use crate::{check, load_sim_config, wln, Source, UserError};
+
+/// Arguments of `biped gait`.
+#[derive(Args, Debug)]
+pub struct GaitArgs {
+    /// A simulation preset [default: prototype].
+    #[arg(long, conflicts_with = "config")]
+    preset: Option<String>,
+    /// A simulation configuration in TOML.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// The phase sequence of one step as `biped simulate` prints it, e.g.
+    /// "*[Heel,Air,stop] *[Heel,Air,free] *touchdown(toe1) B C D E G I J M".
+    #[arg(long)]
+    sequence: String,
+    /// Free hip torques with bounds, `hip_torque.X=LO:HI` (X one of a b d e h i j),
+    /// comma separated.
+    #[arg(long, value_delimiter = ',')]
+    free: Vec<String>,
+    /// Targets, `NAME=VALUE` with NAME `velocity` (l/s), `step_length` (l) or `step_time` (s).
+    #[arg(long)]
+    target: Vec<String>,
+    /// Search the free torques (default: those of the sequence's labels, within
+    /// +/-10 N m * M / 10 kg) for the largest margin.
+    #[arg(long)]
+    maximize_margin: bool,
+    /// Orbit solves the margin search may spend.
+    #[arg(long, default_value = "60", value_parser = check::count)]
+    budget: usize,
+    /// Integrator tolerance (rtol = atol), 1e-14 ..= 1e-2.
+    #[arg(long, default_value = "1e-12", value_parser = check::integrator_tol)]
+    rtol: f64,
+    /// Print one JSON object.
+    #[arg(long)]
+    json: bool,
+    /// Write a runnable configuration with the gait's torques and section state.
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+/// `hip_torque.X` -> the label.
+fn torque_label(path: &str) -> Option<PaperLabel> {
+    let x = path.strip_prefix("hip_torque.")?;
+    let mut c = x.chars();
+    let (Some(l), None) = (c.next(), c.next()) else {
+        return None;
+    };
+    PaperLabel::from_letter(l.to_ascii_uppercase()).filter(|p| !p.is_impact())
+}
+
+fn torque_of(cfg: &WalkerConfig, l: PaperLabel) -> f64 {
+    cfg.hip_torque.torque(Some(l.letter()))
+}
+
+fn set_torque(cfg: &mut WalkerConfig, l: PaperLabel, v: f64) {
+    let s = &mut cfg.hip_torque;
+    match l {
+        PaperLabel::A => s.a = v,
+        PaperLabel::B => s.b = v,
+        PaperLabel::D => s.d = v,
+        PaperLabel::E => s.e = v,
+        PaperLabel::H => s.h = v,
+        PaperLabel::I => s.i = v,
+        PaperLabel::J => s.j = v,
+        _ => {}
+    }
+}
+
+/// Parse `--free`.
+fn free_torques(items: &[String]) -> Result<Vec<(PaperLabel, f64, f64)>, UserError> {
+    let mut out: Vec<(PaperLabel, f64, f64)> = Vec::new();
+    for item in items {
+        let bad = |why: &str| UserError(format!("--free {item}: {why}"));
+        let (path, range) = item
+            .split_once('=')
+            .ok_or_else(|| bad("expected PATH=LO:HI"))?;
+        let label = torque_label(path.trim()).ok_or_else(|| {
+            bad("only hip torques can be free so far: hip_torque.a, .b, .d, .e, .h, .i, .j")
+        })?;
+        let (lo, hi) = range
+            .split_once(':')
+            .ok_or_else(|| bad("expected LO:HI after `=`"))?;
+        let lo = check::finite(lo.trim()).map_err(|e| bad(&e))?;
+        let hi = check::finite(hi.trim()).map_err(|e| bad(&e))?;
+        if lo >= hi {
+            return Err(bad("LO must be below HI"));
+        }
+        if out.iter().any(|(l, ..)| *l == label) {
+            return Err(bad("named twice"));
+        }
+        out.push((label, lo, hi));
+    }
+    Ok(out)
+}
+
+/// Parse `--target`.
+fn targets(items: &[String]) -> Result<Vec<(Target, f64)>, UserError> {
+    let mut out: Vec<(Target, f64)> = Vec::new();
+    for item in items {
+        let bad = |why: &str| UserError(format!("--target {item}: {why}"));
+        let (name, value) = item
+            .split_once('=')
+            .ok_or_else(|| bad("expected NAME=VALUE"))?;
+        let t: Target = name
+            .trim()
+            .parse()
+            .map_err(|_| bad("NAME is velocity, step_length or step_time"))?;
+        let v = check::positive(value.trim()).map_err(|e| bad(&e))?;
+        if out.iter().any(|(k, _)| *k == t) {
+            return Err(bad("named twice"));
+        }
+        out.push((t, v));
+    }
+    Ok(out)
+}
+
+/// A first guess: the free engine's step from the configuration's start, or from its fixed
+/// point, whichever follows the sequence.
+fn first_guess(
+    model: &mut ImposedWalker,
+    cfg: &WalkerConfig,
+) -> Result<Orbit, (String, Vec<String>)> {
+    let sim = model.simulator().clone();
+    let mut walked = Vec::new();
+    let mut starts = Vec::new();
+    if let Ok(s) = sim.start_state() {
+        starts.push(s);
+    }
+    if let Ok(map) = WalkerMap::new(cfg.clone()) {
+        if let Ok(fp) = find_fixed_point(&map, map.start(), &NewtonOptions::default()) {
+            if let Ok(s) = sim.state_from_section(map.trailing(), &fp.z) {
+                starts.push(s);
+            }
+        }
+    }
+    for s in &starts {
+        if let Ok(g) = model.guess_from_step(s) {
+            return Ok(g);
+        }
+    }
+    // Else from the free step's own sequence, aligned segment by segment.
+    for s in starts.iter().rev() {
+        let Ok((rec, _)) = sim.step(s) else { continue };
+        let text = sequence_text(&rec.phases);
+        walked.push(text.clone());
+        if rec.failure.is_some() {
+            continue;
+        }
+        let Ok(spec) = SequenceSpec::parse(&text, sim.walker()) else {
+            continue;
+        };
+        let mut reference = ImposedWalker::new(sim.clone(), spec.clone(), vec![]);
+        let Ok(orbit) = reference.guess_from_step(s) else {
+            continue;
+        };
+        if let Ok(g) = model.guess_from_reference(&spec, &orbit, &[]) {
+            return Ok(g);
+        }
+    }
+    Err((
+        "no first guess: neither the free engine's step from the configuration's start (or \
+         from its fixed point) nor an alignment of it gives one"
+            .into(),
+        walked,
+    ))
+}
+
+/// `biped gait`: the report and whether the orbit was solved (else exit 1).
+pub fn gait(args: &GaitArgs) -> Result<(String, bool), UserError> {
+    if let Some(p) = &args.out {
+        check::out_file("--out", p)?;
+    }
+    let source = match &args.config {
+        Some(p) => Source::Config(p.clone()),
+        None => Source::Preset(args.preset.clone().unwrap_or_else(|| "prototype".into())),
+    };
+    let mut cfg = load_sim_config(&source)?;
+    cfg.sim.rtol = args.rtol;
+    cfg.sim.atol = args.rtol;
+    let sim = Simulator::new(cfg.clone()).map_err(user)?;
+    let spec = SequenceSpec::parse(&args.sequence, sim.walker())
+        .map_err(|e| UserError(format!("--sequence: {e}")))?;
+    let free = free_torques(&args.free)?;
+    let targets = targets(&args.target)?;
+    // Without --free, the margin search frees the torques of the sequence's labels.
+    let mass = sim.walker().params().total_mass;
+    let free: Vec<(PaperLabel, f64, f64)> = if free.is_empty() && args.maximize_margin {
+        let b = 10.0 * mass / 10.0;
+        let mut labels: Vec<PaperLabel> = Vec::new();
+        for s in &spec.segments {
+            if let Some(p) = s.label.paper() {
+                if !labels.contains(&p) {
+                    labels.push(p);
+                }
+            }
+        }
+        labels.into_iter().map(|l| (l, -b, b)).collect()
+    } else {
+        free
+    };
+    let labels: Vec<PaperLabel> = free.iter().map(|f| f.0).collect();
+    let mut model = ImposedWalker::new(sim, spec, labels.clone());
+    let mut report = String::new();
+    let mut guess = match first_guess(&mut model, &cfg) {
+        Ok(g) => g,
+        Err((why, walked)) => {
+            if args.json {
+                let v = json!({"converged": false, "sequence": args.sequence, "reason": why, "walked": walked});
+                return Ok((format!("{v}\n"), false));
+            }
+            wln!(report, "{why}");
+            for w in walked {
+                wln!(report, "  the free engine walks: {w}");
+            }
+            return Ok((report, false));
+        }
+    };
+    guess.p = labels.iter().map(|l| torque_of(&cfg, *l)).collect();
+    for (p, (_, lo, hi)) in guess.p.iter_mut().zip(&free) {
+        *p = p.clamp(*lo, *hi);
+    }
+    model.set_targets(targets.clone());
+    let shooting = ShootingOptions::default();
+    let sol = solve_imposed(&mut model, &guess, &shooting).map_err(user)?;
+    if !sol.converged() {
+        if args.json {
+            let v = json!({"converged": false, "sequence": args.sequence, "reason": format!("{:?}", sol.stop), "residual": sol.residual});
+            return Ok((format!("{v}\n"), false));
+        }
+        wln!(
+            report,
+            "no orbit: {:?} after {} iterations (residual {:.2e})",
+            sol.stop,
+            sol.iterations,
+            sol.residual
+        );
+        return Ok((report, false));
+    }
+    let mopts = MarginOptions::default();
+    let (orbit, margins) = if args.maximize_margin && !labels.is_empty() {
+        model.set_targets(vec![]);
+        let opts = BestMarginOptions {
+            bounds: free.iter().map(|f| (f.1, f.2)).collect(),
+            budget: args.budget,
+            ..BestMarginOptions::default_for(labels.len(), mass)
+        };
+        let best = best_margin(&mut model, &sol.orbit, &opts).map_err(user)?;
+        (best.orbit, best.margins)
+    } else {
+        let m = model.margins(&sol.orbit, &mopts).map_err(user)?;
+        (sol.orbit.clone(), m)
+    };
+    // The gait's configuration: the torques found, the section state.
+    let section = model.section_state(&orbit).map_err(user)?;
+    let w = model.simulator().walker().clone();
+    let (trailing, z) = section_from_state(&w, &section);
+    let mut gait_cfg = cfg.clone();
+    for (l, v) in labels.iter().zip(&orbit.p) {
+        set_torque(&mut gait_cfg, *l, *v);
+    }
+    gait_cfg.start.trailing = trailing;
+    gait_cfg.start.z = z.clone();
+    let memory =
+        trailing == ContactKind::Flat && z.len() == section_names(ContactKind::Flat, true).len();
+    let names: Vec<String> = section_names(trailing, memory)
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let step_length = model.step_length(&orbit).map_err(user)?;
+    let step_time = orbit.period();
+    // The free engine's check, and the multipliers, for an admissible orbit.
+    let mut check = Value::Null;
+    let mut multipliers = Value::Null;
+    let mut stable = Value::Null;
+    let mut specific_resistance = Value::Null;
+    if margins.margin > 0.0 {
+        let free_sim = Simulator::new(gait_cfg.clone()).map_err(user)?;
+        if let Ok((rec, next)) = free_sim.step(&section) {
+            let diff = next.map_or(f64::INFINITY, |n| {
+                let (_, zn) = section_from_state(&w, &n);
+                zn.iter()
+                    .zip(&z)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max)
+            });
+            check = json!({"sequence": sequence_text(&rec.phases), "max_state_diff": diff});
+            specific_resistance = json!(rec.specific_resistance);
+        }
+        let map_opts = WalkerMapOptions {
+            rtol: Some(args.rtol),
+            atol: Some(args.rtol),
+            trailing: Some(trailing),
+            memory: Some(memory),
+        };
+        if let Ok(map) = WalkerMap::with_options(gait_cfg.clone(), map_opts) {
+            if let Ok(fp) = find_fixed_point(&map, &z, &NewtonOptions::default()) {
+                if let Ok(f) = fp.floquet() {
+                    multipliers = json!(f
+                        .multipliers
+                        .iter()
+                        .map(|m| vec![m.re, m.im])
+                        .collect::<Vec<_>>());
+                    stable = json!(f.stable);
+                }
+            }
+            let _ = map.dim();
+        }
+    }
+    if let Some(p) = &args.out {
+        let text = gait_cfg.to_toml_string().map_err(user)?;
+        std::fs::write(p, text).map_err(|e| UserError(format!("{}: {e}", p.display())))?;
+    }
+    let fixed: serde_json::Map<String, Value> = names
+        .iter()
+        .zip(&z)
+        .map(|(n, v)| (n.clone(), json!(v)))
+        .collect();
+    let free_json: serde_json::Map<String, Value> = labels
+        .iter()
+        .zip(&orbit.p)
+        .map(|(l, v)| {
+            (
+                format!("hip_torque.{}", l.letter().to_ascii_lowercase()),
+                json!(v),
+            )
+        })
+        .collect();
+    let v = json!({
+        "converged": true,
+        "sequence": model.spec().text(),
+        "margin": margins.margin,
+        "binding": margins.binding.to_string(),
+        "fixed_point": fixed,
+        "free": free_json,
+        "check": check,
+        "multipliers": multipliers,
+        "stable": stable,
+        "velocity": step_length / step_time,
+        "step_length": step_length,
+        "step_time": step_time,
+        "specific_resistance": specific_resistance,
+    });
+    if args.json {
+        return Ok((format!("{v}\n"), true));
+    }
+    wln!(report, "sequence   {}", model.spec().text());
+    wln!(
+        report,
+        "orbit      solved in {} Newton iterations ({} segment shots, residual {:.2e})",
+        sol.iterations,
+        sol.shots,
+        sol.residual
+    );
+    wln!(
+        report,
+        "margin     {:.5} at {} (t = {:.4} s){}",
+        margins.margin,
+        margins.binding,
+        margins.binding.t,
+        if margins.margin > 0.0 {
+            ""
+        } else {
+            ": the sequence is not admissible here"
+        }
+    );
+    if margins.scuff_depth > 0.0 {
+        wln!(
+            report,
+            "scuff      {:.4} m (a foot in the air under the ground)",
+            margins.scuff_depth
+        );
+    }
+    for (l, p) in labels.iter().zip(&orbit.p) {
+        wln!(
+            report,
+            "torque     hip_torque.{} = {p:.5} N m",
+            l.letter().to_ascii_lowercase()
+        );
+    }
+    wln!(
+        report,
+        "step       length {step_length:.5} l, time {step_time:.5} s, velocity {:.5} l/s",
+        step_length / step_time
+    );
+    for (n, x) in names.iter().zip(&z) {
+        wln!(report, "  {n:<12} {x:+.10}");
+    }
+    if !check.is_null() {
+        wln!(
+            report,
+            "free step  {} (section state back to {:.1e})",
+            check["sequence"].as_str().unwrap_or(""),
+            check["max_state_diff"].as_f64().unwrap_or(f64::NAN)
+        );
+    }
+    if let Some(ms) = multipliers.as_array() {
+        let text: Vec<String> = ms
+            .iter()
+            .map(|m| {
+                format!(
+                    "{:.5}{:+.5}i",
+                    m[0].as_f64().unwrap_or(f64::NAN),
+                    m[1].as_f64().unwrap_or(f64::NAN)
+                )
+            })
+            .collect();
+        wln!(
+            report,
+            "multipliers {} ({})",
+            text.join(" "),
+            if stable == json!(true) {
+                "stable"
+            } else {
+                "unstable"
+            }
+        );
+    }
+    if let Some(p) = &args.out {
+        wln!(report, "wrote      {}", p.display());
+    }
+    Ok((report, true))
+}

@@ -1,0 +1,139 @@
+//! `biped gait`: a gait by its imposed phase sequence (issue 12, item 7). The walking presets'
+//! own sequences give their orbits, admissible, checked by the free engine and with their
+//! multipliers; `--out` writes a configuration that `fixed-point` reads back to the same gait;
+//! bad input exits 2 naming the flag or the label.
+
+mod common;
+use common::biped;
+
+use serde_json::Value;
+
+const GAIT5: &str = "*[Heel,Air,stop] *[Heel,Air,free] *touchdown(toe1) B C D E G I J M";
+
+fn json(args: &[&str]) -> Value {
+    let (code, out, err) = biped(args);
+    assert_eq!(code, 0, "{args:?}: {err}");
+    serde_json::from_str(&out).unwrap_or_else(|e| panic!("{e}: {out}"))
+}
+
+#[test]
+fn the_gait5_preset_by_its_sequence() {
+    let v = json(&["gait", "--preset", "gait5", "--sequence", GAIT5, "--json"]);
+    assert_eq!(v["converged"], true);
+    assert_eq!(v["sequence"], GAIT5);
+    assert!(v["margin"].as_f64().unwrap() > 0.0, "{v}");
+    assert!(!v["binding"].as_str().unwrap().is_empty());
+    // The free engine follows the sequence back to the section state.
+    assert_eq!(v["check"]["sequence"], GAIT5);
+    assert!(v["check"]["max_state_diff"].as_f64().unwrap() < 1e-8, "{v}");
+    // Its multipliers, as fixed-point gives them.
+    let fp = json(&["fixed-point", "--preset", "gait5", "--json"]);
+    let m = v["multipliers"].as_array().unwrap();
+    let n = fp["multipliers"].as_array().unwrap();
+    assert_eq!(m.len(), n.len());
+    assert_eq!(v["stable"], fp["stable"]);
+    for (name, x) in fp["fixed_point"].as_object().unwrap() {
+        let y = v["fixed_point"][name].as_f64().unwrap();
+        assert!((x.as_f64().unwrap() - y).abs() < 1e-8, "{name}: {x} vs {y}");
+    }
+    let (l, t) = (
+        v["step_length"].as_f64().unwrap(),
+        v["step_time"].as_f64().unwrap(),
+    );
+    assert!((v["velocity"].as_f64().unwrap() - l / t).abs() < 1e-12);
+    assert!((l - fp["step_length"].as_f64().unwrap()).abs() < 1e-8);
+    assert!(v["specific_resistance"].as_f64().unwrap() > 0.0);
+}
+
+#[test]
+fn the_compass_gait_by_its_sequence_and_out_writes_a_runnable_configuration() {
+    let dir = std::env::temp_dir().join(format!("biped-cli-gait-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = dir.join("compass.toml");
+    let out_s = out.to_str().unwrap();
+    let v = json(&[
+        "gait",
+        "--preset",
+        "compass-gait",
+        "--sequence",
+        "*[Point,Air,none] *touchdown(foot2)",
+        "--json",
+        "--out",
+        out_s,
+    ]);
+    assert_eq!(v["converged"], true);
+    assert_eq!(v["stable"], true);
+    let fp = json(&["fixed-point", "--config", out_s, "--json"]);
+    for (name, x) in v["fixed_point"].as_object().unwrap() {
+        let y = fp["fixed_point"][name].as_f64().unwrap();
+        assert!((x.as_f64().unwrap() - y).abs() < 1e-8, "{name}: {x} vs {y}");
+    }
+    // A target and a free torque: 2% faster.
+    let v0 = v["velocity"].as_f64().unwrap();
+    let target = format!("velocity={}", 1.02 * v0);
+    let w = json(&[
+        "gait",
+        "--preset",
+        "compass-gait",
+        "--sequence",
+        "*[Point,Air,none] *touchdown(foot2)",
+        "--free",
+        "hip_torque.b=-1:1",
+        "--target",
+        &target,
+        "--json",
+    ]);
+    assert_eq!(w["converged"], true);
+    assert!(
+        (w["velocity"].as_f64().unwrap() - 1.02 * v0).abs() < 1e-9,
+        "{w}"
+    );
+    assert!(w["free"]["hip_torque.b"].as_f64().unwrap() != 0.0);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn bad_input_exits_2_naming_the_flag_or_the_label() {
+    for (args, needle) in [
+        (vec!["--sequence", "B C Q"], "`Q`"),
+        (vec!["--sequence", ""], "empty"),
+        (vec!["--sequence", "B C D F H"], "foot-strike"),
+        (
+            vec!["--sequence", GAIT5, "--free", "walker.total_mass=1:2"],
+            "--free walker.total_mass",
+        ),
+        (
+            vec!["--sequence", GAIT5, "--free", "hip_torque.b=2:1"],
+            "--free hip_torque.b",
+        ),
+        (
+            vec!["--sequence", GAIT5, "--free", "hip_torque.c=0:1"],
+            "--free hip_torque.c",
+        ),
+        (
+            vec!["--sequence", GAIT5, "--target", "speed=1"],
+            "--target speed",
+        ),
+        (
+            vec!["--sequence", GAIT5, "--target", "velocity=-1"],
+            "--target velocity",
+        ),
+        (
+            vec![
+                "--sequence",
+                GAIT5,
+                "--target",
+                "velocity=1",
+                "--target",
+                "velocity=2",
+            ],
+            "twice",
+        ),
+    ] {
+        let mut all = vec!["gait", "--preset", "gait5"];
+        all.extend(args.iter().copied());
+        let (code, _, err) = biped(&all);
+        assert_eq!(code, 2, "{all:?}: {err}");
+        assert!(err.contains(needle), "{all:?}: {err}");
+    }
+}
