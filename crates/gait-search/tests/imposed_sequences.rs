@@ -299,3 +299,65 @@ fn targets_step_length_and_velocity_agree_with_the_free_engine_and_can_be_impose
     assert!(distance(&z0, &z1) < 1e-8);
     assert!((rec.velocity.unwrap() - v).abs() < 1e-8);
 }
+
+#[test]
+fn continuation_in_a_torque_stops_where_the_margin_crosses_zero() {
+    use gait_search::imposed::{continue_margin, MarginBranchEnd, MarginContinuationSpec};
+    // gait5's own sequence along hip_torque.b. Down from the preset's value, the heel rock's
+    // free-knee phase loses its margin (the knee's flexion reaches zero: the knee release
+    // meets the toe's touchdown); up, the branch turns back (a fold: the short B between the
+    // toe's touchdown and the knee lock grows fast) with the margin still positive.
+    let Case {
+        mut model, guess, ..
+    } = case("gait5");
+    let sol = solve_imposed(&mut model, &guess, &ShootingOptions::default()).unwrap();
+    let cfg = model.simulator().config().clone();
+    let b0 = cfg.hip_torque.b;
+    let cs = |to: f64| MarginContinuationSpec {
+        param: "hip_torque.b".into(),
+        ties: vec![],
+        to,
+        step: 0.1,
+        min_step: 1e-3,
+        max_points: 40,
+        shooting: ShootingOptions::default(),
+        margin: MarginOptions::default(),
+    };
+    let down = continue_margin(&cfg, model.spec(), &[], &sol.orbit, &cs(b0 - 1.0)).unwrap();
+    for p in &down.points {
+        eprintln!(
+            "   b = {:.5}: margin {:.6} at {}",
+            p.value, p.margin, p.binding
+        );
+    }
+    // The end is the heel rock's free-knee phase, *[Heel,Air,free], reached either as the
+    // margin's zero (its flexion) or, a step short of it, as the segment collapsing.
+    match &down.end {
+        MarginBranchEnd::Boundary { value, binding } => {
+            eprintln!("down: boundary at b = {value:.5}, {binding}");
+            assert!(*value < b0 && *value > b0 - 1.0);
+            assert_eq!(binding.to_string(), "*[Heel,Air,free]: knee2 flexion");
+            // The bracket is within min_step, its ends on either side.
+            let n = down.points.len();
+            let (a, b) = (&down.points[n - 2], &down.points[n - 1]);
+            assert!((a.value - b.value).abs() <= 1e-3);
+            assert!(a.margin > 0.0 && b.margin <= 0.0);
+        }
+        MarginBranchEnd::Collapsed { value, segment } => {
+            eprintln!("down: segment {segment} collapses past b = {value:.5}");
+            assert!(*value < b0 && *value > b0 - 1.0);
+            assert_eq!(
+                model.spec().segments[*segment].label.to_string(),
+                "*[Heel,Air,free]"
+            );
+        }
+        end => panic!("{end:?}"),
+    }
+    let up = continue_margin(&cfg, model.spec(), &[], &sol.orbit, &cs(b0 + 1.0)).unwrap();
+    eprintln!("up: {:?}", up.end);
+    let MarginBranchEnd::Stuck { value } = up.end else {
+        panic!("{:?}", up.end);
+    };
+    assert!(value > b0 && value < b0 + 1.0);
+    assert!(up.points.iter().all(|p| p.margin > 0.0));
+}

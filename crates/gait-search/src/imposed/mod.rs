@@ -97,8 +97,13 @@ impl std::str::FromStr for Target {
 }
 
 mod best;
+mod continuation;
 mod margin;
 pub use best::{best_margin, BestMargin, BestMarginError, BestMarginOptions};
+pub use continuation::{
+    continue_margin, MarginBranch, MarginBranchEnd, MarginContinuationError,
+    MarginContinuationSpec, MarginPoint,
+};
 pub use margin::{MarginEntry, MarginOptions, Margins, Quantity};
 
 /// A segment's phase system with only the guards a shot acts on (the ankle's switch to mode
