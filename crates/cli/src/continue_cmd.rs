@@ -43,6 +43,11 @@ pub struct ContinueArgs {
     /// Print the branch as JSON.
     #[arg(long)]
     json: bool,
+    /// Continue the orbit of this imposed phase sequence (as `biped simulate` prints it)
+    /// instead of the free engine's fixed point, with its admissibility margin monitored: the
+    /// branch stops where the margin crosses zero (a gait boundary) and names the constraint.
+    #[arg(long)]
+    sequence: Option<String>,
 }
 
 /// `biped continue`.
@@ -84,6 +89,9 @@ pub fn continuation(args: &ContinueArgs) -> Result<String, UserError> {
         )));
     }
     check::out_dir("--out", &args.out)?;
+    if let Some(seq) = &args.sequence {
+        return sequence_continuation(args, seq, cfg, ties);
+    }
     let spec = ContinuationSpec {
         param: args.param.clone(),
         ties,
@@ -131,6 +139,139 @@ pub fn continuation(args: &ContinueArgs) -> Result<String, UserError> {
     );
     for (p, a, b) in &branch.gait_changes {
         wln!(s, "  gait {a} -> {b} at {} = {p:.4}", args.param);
+    }
+    wln!(s, "wrote {}", args.out.display());
+    Ok(s)
+}
+
+/// `biped continue --sequence`: the imposed orbit along the field, its margin monitored.
+fn sequence_continuation(
+    args: &ContinueArgs,
+    seq: &str,
+    mut cfg: contact_phases::WalkerConfig,
+    ties: Vec<gait_search::params::Tie>,
+) -> Result<String, UserError> {
+    use gait_search::imposed::{
+        continue_margin, solve_imposed, ImposedWalker, MarginBranchEnd, MarginContinuationSpec,
+        MarginOptions,
+    };
+    use gait_search::shooting::ShootingOptions;
+    if let Some(m) = args.walker.model {
+        return Err(UserError(format!(
+            "--sequence with --model {}: an imposed sequence needs a walker of the engine \
+             (--preset or --config)",
+            m.name()
+        )));
+    }
+    cfg.sim.rtol = args.walker.rtol();
+    cfg.sim.atol = args.walker.rtol();
+    let sim = contact_phases::Simulator::new(cfg.clone()).map_err(user)?;
+    let spec = contact_phases::sequence::SequenceSpec::parse(seq, sim.walker())
+        .map_err(|e| UserError(format!("--sequence: {e}")))?;
+    let mut model = ImposedWalker::new(sim, spec.clone(), vec![]);
+    let guess =
+        crate::gait_cmd::first_guess(&mut model, &cfg).map_err(|(why, _)| UserError(why))?;
+    let sol = solve_imposed(&mut model, &guess, &ShootingOptions::default()).map_err(user)?;
+    if !sol.converged() {
+        return Err(UserError(format!(
+            "--sequence: no orbit at the start ({:?}, residual {:.2e})",
+            sol.stop, sol.residual
+        )));
+    }
+    let cs = MarginContinuationSpec {
+        param: args.param.clone(),
+        ties,
+        to: args.to,
+        step: args.step,
+        min_step: args.min_step,
+        max_points: args.max_points,
+        shooting: ShootingOptions::default(),
+        margin: MarginOptions::default(),
+    };
+    let branch = continue_margin(&cfg, &spec, &[], &sol.orbit, &cs).map_err(user)?;
+    let end = match &branch.end {
+        MarginBranchEnd::Reached => serde_json::json!({"end": "reached"}),
+        MarginBranchEnd::Boundary { value, binding } => serde_json::json!({
+            "end": "boundary", "value": value, "binding": binding.to_string()
+        }),
+        MarginBranchEnd::Collapsed { value, segment } => serde_json::json!({
+            "end": "collapsed", "value": value, "segment": segment,
+            "label": spec.segments[*segment].label.to_string()
+        }),
+        MarginBranchEnd::Stuck { value } => serde_json::json!({"end": "stuck", "value": value}),
+        MarginBranchEnd::MaxPoints => serde_json::json!({"end": "max-points"}),
+    };
+    let points: Vec<serde_json::Value> = branch
+        .points
+        .iter()
+        .map(|p| {
+            serde_json::json!({
+                "value": p.value, "margin": p.margin, "binding": p.binding.to_string(),
+                "step_time": p.orbit.period()
+            })
+        })
+        .collect();
+    let v = serde_json::json!({"param": args.param, "sequence": spec.text(), "points": points, "end": end});
+    let mut csv = String::from("value,margin,binding,step_time\n");
+    for p in &branch.points {
+        csv.push_str(&format!(
+            "{},{},{},{}\n",
+            p.value,
+            p.margin,
+            p.binding,
+            p.orbit.period()
+        ));
+    }
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| UserError(format!("{}: {e}", args.out.display())))?;
+    for (name, text) in [
+        ("margin_branch.csv", csv),
+        ("margin_branch.json", format!("{v:#}\n")),
+    ] {
+        let path = args.out.join(name);
+        std::fs::write(&path, text).map_err(|e| UserError(format!("{}: {e}", path.display())))?;
+    }
+    if args.json {
+        return Ok(format!("{v}\n"));
+    }
+    let mut s = String::new();
+    wln!(
+        s,
+        "continuation of `{}` in {}: {} points",
+        spec.text(),
+        args.param,
+        branch.points.len()
+    );
+    for p in &branch.points {
+        wln!(
+            s,
+            "  {} = {:.6}: margin {:+.6} at {}",
+            args.param,
+            p.value,
+            p.margin,
+            p.binding
+        );
+    }
+    match &branch.end {
+        MarginBranchEnd::Boundary { value, binding } => wln!(
+            s,
+            "gait boundary at {} = {value:.6}: {binding} reaches zero",
+            args.param
+        ),
+        MarginBranchEnd::Collapsed { value, segment } => wln!(
+            s,
+            "past {} = {value:.6} the segment {} ({}) vanishes: the sequence ends there",
+            args.param,
+            segment,
+            spec.segments[*segment].label
+        ),
+        MarginBranchEnd::Stuck { value } => wln!(
+            s,
+            "stuck at {} = {value:.6}: the orbit could not be followed further (a fold?)",
+            args.param
+        ),
+        MarginBranchEnd::Reached => wln!(s, "reached {} = {}", args.param, args.to),
+        MarginBranchEnd::MaxPoints => wln!(s, "stopped after --max-points {}", args.max_points),
     }
     wln!(s, "wrote {}", args.out.display());
     Ok(s)

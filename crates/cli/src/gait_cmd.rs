@@ -138,7 +138,7 @@ fn targets(items: &[String]) -> Result<Vec<(Target, f64)>, UserError> {
 
 /// A first guess: the free engine's step from the configuration's start, or from its fixed
 /// point, whichever follows the sequence.
-fn first_guess(
+pub(crate) fn first_guess(
     model: &mut ImposedWalker,
     cfg: &WalkerConfig,
 ) -> Result<Orbit, (String, Vec<String>)> {

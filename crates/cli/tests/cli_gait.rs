@@ -137,3 +137,49 @@ fn bad_input_exits_2_naming_the_flag_or_the_label() {
         assert!(err.contains(needle), "{all:?}: {err}");
     }
 }
+
+#[test]
+fn continue_along_an_imposed_sequence_monitors_the_margin() {
+    let dir = std::env::temp_dir().join(format!("biped-cli-gait-cont-{}", std::process::id()));
+    let out = dir.to_str().unwrap();
+    let v = json(&[
+        "continue",
+        "--preset",
+        "compass-gait",
+        "--param",
+        "walker.slope",
+        "--to",
+        "0.06",
+        "--step",
+        "0.002",
+        "--sequence",
+        "*[Point,Air,none] *touchdown(foot2)",
+        "--out",
+        out,
+        "--json",
+    ]);
+    assert_eq!(v["end"]["end"], "reached", "{v}");
+    let points = v["points"].as_array().unwrap();
+    assert!(points.len() >= 3);
+    assert!(points.iter().all(|p| p["margin"].as_f64().unwrap() > 0.0));
+    let last = points.last().unwrap()["value"].as_f64().unwrap();
+    assert!((last - 0.06).abs() < 1e-12);
+    assert!(dir.join("margin_branch.csv").exists());
+    // The walker of the reduced path has no sequence to impose.
+    let (code, _, err) = biped(&[
+        "continue",
+        "--model",
+        "compass-gait",
+        "--to",
+        "0.06",
+        "--param",
+        "walker.slope",
+        "--sequence",
+        "*[Point,Air,none] *touchdown(foot2)",
+        "--out",
+        out,
+    ]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--sequence"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
