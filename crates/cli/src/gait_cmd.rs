@@ -35,8 +35,8 @@ pub struct GaitArgs {
     /// "*[Heel,Air,stop] *[Heel,Air,free] *touchdown(toe1) B C D E G I J M".
     #[arg(long)]
     sequence: String,
-    /// Free hip torques with bounds, `hip_torque.X=LO:HI` (X one of a b d e h i j),
-    /// comma separated.
+    /// Free parameters with bounds, `PATH=LO:HI`, comma separated: hip torques
+    /// (`hip_torque.b=-2:2`) or any configuration path (`ankle.k_a=20:60`, `walker.slope=..`).
     #[arg(long, value_delimiter = ',')]
     free: Vec<String>,
     /// Targets, `NAME=VALUE` with NAME `velocity` (l/s), `step_length` (l) or `step_time` (s).
@@ -70,35 +70,21 @@ fn torque_label(path: &str) -> Option<PaperLabel> {
     PaperLabel::from_letter(l.to_ascii_uppercase()).filter(|p| !p.is_impact())
 }
 
-fn torque_of(cfg: &WalkerConfig, l: PaperLabel) -> f64 {
-    cfg.hip_torque.torque(Some(l.letter()))
-}
-
-fn set_torque(cfg: &mut WalkerConfig, l: PaperLabel, v: f64) {
-    let s = &mut cfg.hip_torque;
-    match l {
-        PaperLabel::A => s.a = v,
-        PaperLabel::B => s.b = v,
-        PaperLabel::D => s.d = v,
-        PaperLabel::E => s.e = v,
-        PaperLabel::H => s.h = v,
-        PaperLabel::I => s.i = v,
-        PaperLabel::J => s.j = v,
-        _ => {}
-    }
-}
-
-/// Parse `--free`.
-fn free_torques(items: &[String]) -> Result<Vec<(PaperLabel, f64, f64)>, UserError> {
-    let mut out: Vec<(PaperLabel, f64, f64)> = Vec::new();
+/// Parse `--free`: (path, lower bound, upper bound), each path one the configuration has.
+fn free_params(items: &[String], cfg: &WalkerConfig) -> Result<Vec<(String, f64, f64)>, UserError> {
+    let mut out: Vec<(String, f64, f64)> = Vec::new();
     for item in items {
         let bad = |why: &str| UserError(format!("--free {item}: {why}"));
         let (path, range) = item
             .split_once('=')
             .ok_or_else(|| bad("expected PATH=LO:HI"))?;
-        let label = torque_label(path.trim()).ok_or_else(|| {
-            bad("only hip torques can be free so far: hip_torque.a, .b, .d, .e, .h, .i, .j")
-        })?;
+        let path = gait_search::params::canonical(path.trim());
+        if path.starts_with("hip_torque.") && torque_label(&path).is_none() {
+            return Err(bad(
+                "the hip torques are hip_torque.a, .b, .d, .e, .h, .i, .j",
+            ));
+        }
+        gait_search::params::get(cfg, &path).map_err(|e| bad(&e.to_string()))?;
         let (lo, hi) = range
             .split_once(':')
             .ok_or_else(|| bad("expected LO:HI after `=`"))?;
@@ -107,11 +93,13 @@ fn free_torques(items: &[String]) -> Result<Vec<(PaperLabel, f64, f64)>, UserErr
         if lo >= hi {
             return Err(bad("LO must be below HI"));
         }
-        if out.iter().any(|(l, ..)| *l == label) {
+        if out.iter().any(|(q, ..)| *q == path) {
             return Err(bad("named twice"));
         }
-        out.push((label, lo, hi));
+        out.push((path, lo, hi));
     }
+    // The model's order: the hip torques first, then the other paths.
+    out.sort_by_key(|(p, ..)| torque_label(p).is_none());
     Ok(out)
 }
 
@@ -202,26 +190,32 @@ pub fn gait(args: &GaitArgs) -> Result<(String, bool), UserError> {
     let sim = Simulator::new(cfg.clone()).map_err(user)?;
     let spec = SequenceSpec::parse(&args.sequence, sim.walker())
         .map_err(|e| UserError(format!("--sequence: {e}")))?;
-    let free = free_torques(&args.free)?;
+    let free = free_params(&args.free, &cfg)?;
     let targets = targets(&args.target)?;
     // Without --free, the margin search frees the torques of the sequence's labels.
     let mass = sim.walker().params().total_mass;
-    let free: Vec<(PaperLabel, f64, f64)> = if free.is_empty() && args.maximize_margin {
+    let free: Vec<(String, f64, f64)> = if free.is_empty() && args.maximize_margin {
         let b = 10.0 * mass / 10.0;
-        let mut labels: Vec<PaperLabel> = Vec::new();
+        let mut paths: Vec<String> = Vec::new();
         for s in &spec.segments {
             if let Some(p) = s.label.paper() {
-                if !labels.contains(&p) {
-                    labels.push(p);
+                let path = format!("hip_torque.{}", p.letter().to_ascii_lowercase());
+                if !paths.contains(&path) {
+                    paths.push(path);
                 }
             }
         }
-        labels.into_iter().map(|l| (l, -b, b)).collect()
+        paths.into_iter().map(|p| (p, -b, b)).collect()
     } else {
         free
     };
-    let labels: Vec<PaperLabel> = free.iter().map(|f| f.0).collect();
-    let mut model = ImposedWalker::new(sim, spec, labels.clone());
+    let labels: Vec<PaperLabel> = free.iter().filter_map(|f| torque_label(&f.0)).collect();
+    let paths: Vec<String> = free
+        .iter()
+        .filter(|f| torque_label(&f.0).is_none())
+        .map(|f| f.0.clone())
+        .collect();
+    let mut model = ImposedWalker::new(sim, spec, labels).with_free_paths(paths);
     let mut report = String::new();
     let mut guess = match first_guess(&mut model, &cfg) {
         Ok(g) => g,
@@ -237,7 +231,10 @@ pub fn gait(args: &GaitArgs) -> Result<(String, bool), UserError> {
             return Ok((report, false));
         }
     };
-    guess.p = labels.iter().map(|l| torque_of(&cfg, *l)).collect();
+    guess.p = free
+        .iter()
+        .map(|f| gait_search::params::get(&cfg, &f.0).unwrap_or(0.0))
+        .collect();
     for (p, (_, lo, hi)) in guess.p.iter_mut().zip(&free) {
         *p = p.clamp(*lo, *hi);
     }
@@ -259,12 +256,12 @@ pub fn gait(args: &GaitArgs) -> Result<(String, bool), UserError> {
         return Ok((report, false));
     }
     let mopts = MarginOptions::default();
-    let (orbit, margins) = if args.maximize_margin && !labels.is_empty() {
+    let (orbit, margins) = if args.maximize_margin && !free.is_empty() {
         model.set_targets(vec![]);
         let opts = BestMarginOptions {
             bounds: free.iter().map(|f| (f.1, f.2)).collect(),
             budget: args.budget,
-            ..BestMarginOptions::default_for(labels.len(), mass)
+            ..BestMarginOptions::default_for(free.len(), mass)
         };
         let best = best_margin(&mut model, &sol.orbit, &opts).map_err(user)?;
         (best.orbit, best.margins)
@@ -277,9 +274,12 @@ pub fn gait(args: &GaitArgs) -> Result<(String, bool), UserError> {
     let w = model.simulator().walker().clone();
     let (trailing, z) = section_from_state(&w, &section);
     let mut gait_cfg = cfg.clone();
-    for (l, v) in labels.iter().zip(&orbit.p) {
-        set_torque(&mut gait_cfg, *l, *v);
-    }
+    let values: Vec<(String, f64)> = free
+        .iter()
+        .map(|f| f.0.clone())
+        .zip(orbit.p.iter().copied())
+        .collect();
+    gait_search::params::set_many(&mut gait_cfg, &values).map_err(user)?;
     gait_cfg.start.trailing = trailing;
     gait_cfg.start.z = z.clone();
     let memory =
@@ -337,16 +337,8 @@ pub fn gait(args: &GaitArgs) -> Result<(String, bool), UserError> {
         .zip(&z)
         .map(|(n, v)| (n.clone(), json!(v)))
         .collect();
-    let free_json: serde_json::Map<String, Value> = labels
-        .iter()
-        .zip(&orbit.p)
-        .map(|(l, v)| {
-            (
-                format!("hip_torque.{}", l.letter().to_ascii_lowercase()),
-                json!(v),
-            )
-        })
-        .collect();
+    let free_json: serde_json::Map<String, Value> =
+        values.iter().map(|(p, v)| (p.clone(), json!(v))).collect();
     let v = json!({
         "converged": true,
         "sequence": model.spec().text(),
@@ -392,12 +384,8 @@ pub fn gait(args: &GaitArgs) -> Result<(String, bool), UserError> {
             margins.scuff_depth
         );
     }
-    for (l, p) in labels.iter().zip(&orbit.p) {
-        wln!(
-            report,
-            "torque     hip_torque.{} = {p:.5} N m",
-            l.letter().to_ascii_lowercase()
-        );
+    for (p, v) in &values {
+        wln!(report, "free       {p} = {v:.6}");
     }
     wln!(
         report,

@@ -89,6 +89,27 @@ fn the_compass_gait_by_its_sequence_and_out_writes_a_runnable_configuration() {
         "{w}"
     );
     assert!(w["free"]["hip_torque.b"].as_f64().unwrap() != 0.0);
+    // A configuration path free, the step time imposed: the slope that gives it.
+    let t0 = v["step_time"].as_f64().unwrap();
+    let target = format!("step_time={}", 1.01 * t0);
+    let w = json(&[
+        "gait",
+        "--preset",
+        "compass-gait",
+        "--sequence",
+        "*[Point,Air,none] *touchdown(foot2)",
+        "--free",
+        "walker.slope=0.01:0.2",
+        "--target",
+        &target,
+        "--json",
+    ]);
+    assert_eq!(w["converged"], true);
+    assert!(
+        (w["step_time"].as_f64().unwrap() - 1.01 * t0).abs() < 1e-9,
+        "{w}"
+    );
+    assert!(w["check"]["max_state_diff"].as_f64().unwrap() < 1e-8, "{w}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -99,8 +120,8 @@ fn bad_input_exits_2_naming_the_flag_or_the_label() {
         (vec!["--sequence", ""], "empty"),
         (vec!["--sequence", "B C D F H"], "foot-strike"),
         (
-            vec!["--sequence", GAIT5, "--free", "walker.total_mass=1:2"],
-            "--free walker.total_mass",
+            vec!["--sequence", GAIT5, "--free", "walker.bogus=1:2"],
+            "--free walker.bogus",
         ),
         (
             vec!["--sequence", GAIT5, "--free", "hip_torque.b=2:1"],

@@ -361,3 +361,41 @@ fn continuation_in_a_torque_stops_where_the_margin_crosses_zero() {
     assert!(value > b0 && value < b0 + 1.0);
     assert!(up.points.iter().all(|p| p.margin > 0.0));
 }
+
+#[test]
+fn a_free_configuration_path_with_a_target_the_slope_that_gives_a_step_time() {
+    use gait_search::imposed::Target;
+    // The compass gait with walker.slope free and its step time imposed 1% longer: the solver
+    // finds the slope, and the free engine at that slope walks the orbit back.
+    let Case {
+        mut model, guess, ..
+    } = case("compass-gait");
+    let sol = solve_imposed(&mut model, &guess, &ShootingOptions::default()).unwrap();
+    let t0 = sol.orbit.period();
+    let sim = model.simulator().clone();
+    let slope0 = sim.config().walker.slope;
+    let spec = model.spec().clone();
+    let mut free =
+        ImposedWalker::new(sim, spec, vec![]).with_free_paths(vec!["walker.slope".into()]);
+    free.set_targets(vec![(Target::StepTime, 1.01 * t0)]);
+    let mut g = sol.orbit.clone();
+    g.p = vec![slope0];
+    let s2 = solve_imposed(&mut free, &g, &ShootingOptions::default()).unwrap();
+    assert!(s2.converged(), "{:?} {:e}", s2.stop, s2.residual);
+    let slope = s2.orbit.p[0];
+    assert!((s2.orbit.period() - 1.01 * t0).abs() < 1e-10);
+    assert!(slope != slope0);
+    eprintln!(
+        "step time {t0:.5} -> {:.5} s at slope {slope:.6} (was {slope0})",
+        s2.orbit.period()
+    );
+    let mut cfg = free.simulator().config().clone();
+    cfg.walker.slope = slope;
+    let sim = contact_phases::Simulator::new(cfg).unwrap();
+    let section = free.section_state(&s2.orbit).unwrap();
+    let (rec, next) = sim.step(&section).unwrap();
+    let (_, z0) = section_from_state(sim.walker(), &section);
+    let (_, z1) = section_from_state(sim.walker(), &next.unwrap());
+    assert!(distance(&z0, &z1) < 1e-8);
+    assert!((rec.step_time - 1.01 * t0).abs() < 1e-8);
+}

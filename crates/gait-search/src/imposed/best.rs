@@ -1,6 +1,7 @@
-//! The best admissibility margin over the free hip torques (issue 12, item 4): maximise
-//! [`ImposedWalker::margins`] over the torques of [`ImposedWalker::free_labels`], within
-//! bounds, subject to the periodic boundary-value problem.
+//! The best admissibility margin over the free parameters (issue 12, item 4): maximise
+//! [`ImposedWalker::margins`] over the torques of [`ImposedWalker::free_labels`] and the
+//! paths of [`ImposedWalker::free_paths`], within bounds, subject to the periodic
+//! boundary-value problem.
 //!
 //! The margin is a minimum of smooth functions, so it has kinks where the binding constraint
 //! changes; a derivative-free pattern search suits it (compass search: Kolda, Lewis and
@@ -22,7 +23,8 @@ use crate::shooting::{Orbit, ShootingOptions};
 /// Options of [`best_margin`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct BestMarginOptions {
-    /// Bounds of each free torque, N m, in the order of [`ImposedWalker::free_labels`].
+    /// Bounds of each free parameter, in the order of `Orbit::p` (the torques, N m, then the
+    /// paths).
     pub bounds: Vec<(f64, f64)>,
     /// The first step, as a fraction of each bound's width.
     pub step: f64,
@@ -107,7 +109,7 @@ pub fn best_margin(
     start: &Orbit,
     opts: &BestMarginOptions,
 ) -> Result<BestMargin, BestMarginError> {
-    let n = model.free_labels().len();
+    let n = crate::shooting::Segments::free(model);
     if opts.bounds.len() != n || start.p.len() != n {
         return Err(BestMarginError::Bounds {
             got: opts.bounds.len(),

@@ -90,7 +90,7 @@ impl ImposedWalker {
             }
         }
         let cfg = self.sim.config().hip_torque;
-        let p = self
+        let mut p: Vec<f64> = self
             .free
             .iter()
             .map(|l| {
@@ -100,6 +100,9 @@ impl ImposedWalker {
                     .map_or(cfg.torque(Some(l.letter())), |k| orbit.p[k])
             })
             .collect();
+        for path in &self.free_paths {
+            p.push(crate::params::get(self.sim.config(), path)?);
+        }
         let mut guess = Orbit {
             x: map.iter().map(|&r| orbit.x[r].clone()).collect(),
             t: t.iter().map(|v| v.max(1e-6)).collect(),
@@ -160,10 +163,15 @@ impl ImposedWalker {
             .collect();
         let p: Vec<f64> = {
             let s = &self.sim.config().hip_torque;
-            self.free
+            let mut p: Vec<f64> = self
+                .free
                 .iter()
                 .map(|l| s.torque(Some(l.letter())))
-                .collect()
+                .collect();
+            for path in &self.free_paths {
+                p.push(crate::params::get(self.sim.config(), path)?);
+            }
+            p
         };
         let dim = self.dim(0);
         let mut x0 = vec![0.0; dim];

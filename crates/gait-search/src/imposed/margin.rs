@@ -198,11 +198,12 @@ fn point_of(leg: Leg, pt: FootPoint) -> Point {
 impl ImposedWalker {
     /// The admissibility margin of `orbit` (see the module docs).
     pub fn margins(&self, orbit: &Orbit, opts: &MarginOptions) -> Result<Margins, ImposedError> {
-        let w = self.walker();
+        let simc = self.sim_at(&orbit.p)?;
+        let w = simc.walker();
         let prm = w.params();
         let (m, g, l) = (prm.total_mass, prm.gravity, prm.leg_length);
         let n = opts.samples.max(2);
-        let popts = self.sim.phase_options();
+        let popts = simc.phase_options();
         let schedule = self.schedule(&orbit.p);
         let segs = self.spec.segments.len();
         let mut entries = Vec::new();

@@ -46,6 +46,12 @@ pub enum ImposedError {
     /// The integration.
     #[error(transparent)]
     Integrator(#[from] integrators::Error),
+    /// A free configuration path could not be set to the value tried.
+    #[error(transparent)]
+    Param(#[from] crate::params::ParamError),
+    /// The configuration with the free paths set is not a valid walker.
+    #[error(transparent)]
+    Phase(#[from] contact_phases::PhaseError),
     /// The integrator's step budget ran out inside segment `segment`.
     #[error("segment {segment}: the integrator's step budget ran out")]
     Interrupted {
@@ -65,6 +71,8 @@ pub struct ImposedWalker {
     sim: Simulator,
     spec: SequenceSpec,
     free: Vec<PaperLabel>,
+    /// Free configuration paths other than hip torques (after the torques in `Orbit::p`).
+    free_paths: Vec<String>,
     plan: Vec<[AnkleMode; 2]>,
     /// Values the free torques are held at (extra equations `p - pinned = 0`), if any.
     pinned: Option<Vec<f64>>,
@@ -210,6 +218,7 @@ impl ImposedWalker {
             sim,
             spec,
             free,
+            free_paths: Vec::new(),
             plan,
             pinned: None,
             targets: Vec::new(),
@@ -231,6 +240,35 @@ impl ImposedWalker {
         &self.free
     }
 
+    /// Free configuration paths besides the hip torques (`ankle.k_a`, `walker.total_mass`,
+    /// ...), after the torques in `Orbit::p`. A shot then builds the walker of its values
+    /// (validated: a value the configuration refuses fails the shot, and the solver damps).
+    pub fn with_free_paths(mut self, paths: Vec<String>) -> Self {
+        self.free_paths = paths;
+        self
+    }
+
+    /// The free configuration paths besides the hip torques.
+    pub fn free_paths(&self) -> &[String] {
+        &self.free_paths
+    }
+
+    /// The simulator of the free values `p`: this one, or one built with the free paths set.
+    fn sim_at(&self, p: &[f64]) -> Result<std::borrow::Cow<'_, Simulator>, ImposedError> {
+        if self.free_paths.is_empty() {
+            return Ok(std::borrow::Cow::Borrowed(&self.sim));
+        }
+        let mut cfg = self.sim.config().clone();
+        let values: Vec<(String, f64)> = self
+            .free_paths
+            .iter()
+            .cloned()
+            .zip(p[self.free.len()..].iter().copied())
+            .collect();
+        crate::params::set_many(&mut cfg, &values)?;
+        Ok(std::borrow::Cow::Owned(Simulator::new(cfg)?))
+    }
+
     /// Impose targets on the orbit (each an extra equation; replaces earlier ones). A step
     /// length or velocity target costs one more shot of the last segment per evaluation.
     pub fn set_targets(&mut self, targets: Vec<(Target, f64)>) {
@@ -240,18 +278,19 @@ impl ImposedWalker {
     /// The step length of `orbit`, leg lengths: the leading ankle's x at the foot-strike less
     /// the stance ankle's at the section (as the free engine's step record measures it).
     pub fn step_length(&self, orbit: &Orbit) -> Result<f64, ImposedError> {
-        let w = self.walker();
+        let simc = self.sim_at(&orbit.p)?;
+        let w = simc.walker();
         let last = self.spec.segments.len() - 1;
         let end = self.shot(last, &orbit.x[last], orbit.t[last], &orbit.p, false, None)?;
-        let s0 = self.state(0, &orbit.x[0])?;
+        let s0 = self.state(w, 0, &orbit.x[0])?;
         let x0 = w.position(Point::Ankle(Leg::One), &s0.q)?[0];
         Ok((end.lead_x - x0) / w.params().leg_length)
     }
 
-    /// Hold the free torques at `values` (one extra equation each: the system is square again
-    /// and its orbit a function of them), or let them go (`None`).
+    /// Hold the free parameters (torques, then paths) at `values` (one extra equation each:
+    /// the system is square again and its orbit a function of them), or let them go (`None`).
     pub fn pin(&mut self, values: Option<Vec<f64>>) {
-        self.pinned = values.filter(|v| v.len() == self.free.len());
+        self.pinned = values.filter(|v| v.len() == self.free.len() + self.free_paths.len());
     }
 
     fn walker(&self) -> &Walker {
@@ -283,8 +322,7 @@ impl ImposedWalker {
     /// The start state of segment `i` from its coordinates `x`: the hybrid state of the
     /// segment's shape, the contacts anchored on the ground under their points, the plan's
     /// ankle modes with the heel-off memory of `x`.
-    fn state(&self, i: usize, x: &[f64]) -> Result<FullState, ModelError> {
-        let w = self.walker();
+    fn state(&self, w: &Walker, i: usize, x: &[f64]) -> Result<FullState, ModelError> {
         let n = w.dof();
         let q = x[..n].to_vec();
         let qd = x[n..2 * n].to_vec();
@@ -340,8 +378,7 @@ impl ImposedWalker {
         }
     }
 
-    fn project(&self, s: &mut FullState, ws: &mut Workspace) -> Result<(), ModelError> {
-        let w = self.walker();
+    fn project(w: &Walker, s: &mut FullState, ws: &mut Workspace) -> Result<(), ModelError> {
         let set = s.hybrid.constraints(w)?;
         w.project_positions(&set, &mut s.q, 1e-12, 10, ws)?;
         w.project_velocities(&set, &s.q, &mut s.qd, ws)?;
@@ -359,14 +396,16 @@ impl ImposedWalker {
         start: bool,
         mut trace: Option<(&mut Trace, usize)>,
     ) -> Result<ShotEnd, ImposedError> {
-        let w = self.walker();
+        let simc = self.sim_at(p)?;
+        let sim: &Simulator = &simc;
+        let w = sim.walker();
         let n = w.dof();
-        let cfg = self.sim.config();
+        let cfg = sim.config();
         let schedule = self.schedule(p);
-        let popts = self.sim.phase_options();
+        let popts = sim.phase_options();
         let mut ws = Workspace::new();
-        let mut s = self.state(i, x)?;
-        self.project(&mut s, &mut ws)?;
+        let mut s = self.state(w, i, x)?;
+        Self::project(w, &mut s, &mut ws)?;
         // The flow: the phase system of the segment, the ankle switch applied, every other
         // event of the free engine passed through.
         let mut solver = Solver::new(&SolverOptions::from(&cfg.sim))?;
@@ -418,7 +457,7 @@ impl ImposedWalker {
         }
         s.q.copy_from_slice(&solver.y()[..n]);
         s.qd.copy_from_slice(&solver.y()[n..2 * n]);
-        self.project(&mut s, &mut ws)?;
+        Self::project(w, &mut s, &mut ws)?;
         if let Some((tr, _)) = trace.as_mut() {
             let mut at = s.clone();
             at.t = t;
@@ -544,7 +583,7 @@ impl ImposedWalker {
                     } else {
                         AnkleMode::Locked
                     };
-                    self.sim.reoriginate(&mut s);
+                    sim.reoriginate(&mut s);
                     if start {
                         for r in &self.spec.start_released {
                             release_unilateral(w, &mut s, unilateral(*r));
@@ -612,7 +651,7 @@ impl Segments for ImposedWalker {
     }
 
     fn free(&self) -> usize {
-        self.free.len()
+        self.free.len() + self.free_paths.len()
     }
 
     fn extra(&self) -> usize {
