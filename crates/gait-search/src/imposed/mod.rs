@@ -1,5 +1,5 @@
 //! The walker with its phase sequence imposed (issue 12, items 2 and 5): the [`Segments`] of a
-//! [`SequenceSpec`] for [`shooting::solve`](crate::shooting::solve), built from the engine's
+//! [`SequenceSpec`] for [`crate::shooting::solve`], built from the engine's
 //! own pieces - the phase system of each segment ([`PhaseSystem`], eq. 11), the impact solve
 //! with the post-impact contact set imposed ([`resolve_impact`] with
 //! [`PostImpactSet::Imposed`], eq. 15), releases, foot resets and the leg swap as the free
