@@ -6,7 +6,11 @@
 //!     engine (`WalkerMap`: KKT solves in 4 coordinates) and through its reduced-coordinate fast
 //!     path (`CompassGait`: the same step map in 2 DoF, closed form);
 //! (c) the seven-link preset `gait3`, one step from its preset start at its own tolerances
-//!     (rtol = atol = 1e-10).
+//!     (rtol = atol = 1e-10);
+//! (d) the compass gait walking 20 s (as many steps as it takes) from its fixed point at
+//!     rtol = atol = 1e-9, through both paths: the walk of the Rust peer
+//!     `shared/peers/compass_gait_rust` (Drake's parameters, the same as the preset's; the peer
+//!     starts off the gait at (0, 0, 0.4, -2) and converges to it).
 //!
 //! The fixed points are found by Newton shooting once, outside the timed loops. The number of
 //! right-hand-side evaluations per step is printed (from the step records) so that the cost per
@@ -102,11 +106,53 @@ fn bench_gait3(c: &mut Criterion) {
     });
 }
 
+/// Steps of `map` from `z` until 20 s have passed; returns the number of steps.
+fn walk_20s<M: StepMap>(map: &M, z: &[f64]) -> usize {
+    let (mut t, mut n, mut z) = (0.0, 0, z.to_vec());
+    while t < 20.0 {
+        let s = map.apply(&z).expect("a step");
+        t += s.step_time;
+        z = s.z;
+        n += 1;
+    }
+    n
+}
+
+fn bench_compass_walks(c: &mut Criterion) {
+    let config = WalkerConfig::preset("compass-gait").expect("preset");
+    let newton = NewtonOptions {
+        tol: 1e-8,
+        ..NewtonOptions::default()
+    };
+    let reduced = CompassGait::from_config(&config)
+        .and_then(|m| m.with_tolerances(1e-9, 1e-9))
+        .expect("the compass gait");
+    let fp = find_fixed_point(&reduced, reduced.start(), &newton).expect("the compass gait");
+    eprintln!(
+        "compass gait 20 s walk: {} steps",
+        walk_20s(&reduced, &fp.z)
+    );
+    c.bench_function("walk_20s_compass_gait_reduced_tol1e-9", |b| {
+        b.iter(|| walk_20s(&reduced, black_box(&fp.z)))
+    });
+    let opts = WalkerMapOptions {
+        rtol: Some(1e-9),
+        atol: Some(1e-9),
+        ..WalkerMapOptions::default()
+    };
+    let general = WalkerMap::with_options(config, opts).expect("valid configuration");
+    let fp = find_fixed_point(&general, general.start(), &newton).expect("the compass gait");
+    c.bench_function("walk_20s_compass_gait_tol1e-9", |b| {
+        b.iter(|| walk_20s(&general, black_box(&fp.z)))
+    });
+}
+
 criterion_group!(
     benches,
     bench_simplest,
     bench_compass,
     bench_compass_reduced,
+    bench_compass_walks,
     bench_gait3
 );
 criterion_main!(benches);
