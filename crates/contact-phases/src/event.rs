@@ -33,6 +33,24 @@ pub enum EventKind {
     AnkleStiff(Leg),
 }
 
+impl EventKind {
+    /// Whether the event changes the constraint set: a release, the knee leaving its stop or
+    /// locking, a touchdown with an impact, the foot-strike, the start's force check (the
+    /// events an imposed phase sequence's transitions stand for). Grazes, scuffs, arming and
+    /// ankle-mode switches do not.
+    pub fn changes_constraints(&self) -> bool {
+        matches!(
+            self,
+            EventKind::StartForceCheck
+                | EventKind::Release(_)
+                | EventKind::KneeRelease
+                | EventKind::KneeLock
+                | EventKind::Touchdown(_)
+                | EventKind::FootStrike(_)
+        )
+    }
+}
+
 const GRAZE: &str = " (released again: no impact)";
 const SCUFF: &str = " (not ahead of the stance ankle)";
 

@@ -57,7 +57,11 @@ use std::fmt;
 
 use biped_model::{FeetKind, Leg, Walker};
 
-use crate::hybrid::{AnkleMode, ContactKind, FootContact, FootPoint, HybridState, KneeState};
+use crate::event::EventKind;
+use crate::hybrid::{
+    release, touch, AnkleMode, ContactKind, FootContact, FootPoint, HybridState, KneeState,
+};
+use crate::impact::impact_label;
 use crate::label::{LabelError, PaperLabel, PhaseLabel};
 
 /// The discrete shape of a continuous phase: each foot's contact kind (leg 1 the stance or
@@ -113,30 +117,24 @@ impl Shape {
         }
     }
 
-    /// This shape with `point` of `leg` released (MODEL.md 6: a flat foot whose heel rises
-    /// pivots on its toe, and the other way round; a foot on one point leaves the ground).
+    /// This shape with `point` of `leg` released: the engine's rule ([`release`]; MODEL.md 6:
+    /// a flat foot whose heel rises pivots on its toe, and the other way round; a foot on one
+    /// point leaves the ground).
     fn released(mut self, leg: Leg, point: FootPoint) -> Shape {
-        let c = &mut self.contacts[leg.index()];
-        *c = match (*c, point) {
-            (ContactKind::Flat, FootPoint::Heel) => ContactKind::Toe,
-            (ContactKind::Flat, FootPoint::Toe) => ContactKind::Heel,
-            _ => ContactKind::Air,
-        };
+        let i = leg.index();
+        self.contacts[i] = release(self.hybrid().contact[i], point, [0.0; 2]).kind();
         self
     }
 
-    /// This shape with `point` of `leg` touching down, if it is not in contact.
+    /// This shape with `point` of `leg` touching down ([`touch`]), if it is not in contact.
     fn touched(mut self, leg: Leg, point: FootPoint) -> Option<Shape> {
-        let c = &mut self.contacts[leg.index()];
-        *c = match (*c, point) {
-            (ContactKind::Air, FootPoint::Heel) => ContactKind::Heel,
-            (ContactKind::Air, FootPoint::Toe) => ContactKind::Toe,
-            (ContactKind::Air, FootPoint::Point) => ContactKind::Point,
-            (ContactKind::Heel, FootPoint::Toe) | (ContactKind::Toe, FootPoint::Heel) => {
-                ContactKind::Flat
-            }
-            _ => return None,
-        };
+        let i = leg.index();
+        let old = self.hybrid().contact[i];
+        let new = touch(old, point, [0.0; 2], [0.0; 2]).kind();
+        if new == old.kind() {
+            return None;
+        }
+        self.contacts[i] = new;
         Some(self)
     }
 
@@ -367,29 +365,27 @@ impl SequenceSpec {
         out.join(" ")
     }
 
-    /// The events of one step as the engine's [`crate::EventRecord::kind`] names them, in
-    /// order: `release toe2`, `knee-release`, `knee-lock`, `touchdown heel2`,
-    /// `foot-strike toe2`; the start's force check first when it lets something go. Events
-    /// that change no constraint (arming, ankle modes, scuffs) are not part of a sequence.
-    pub fn event_kinds(&self) -> Vec<String> {
+    /// The events of one step as the engine records them ([`crate::EventRecord::kind`]), in
+    /// order: releases, the knee's release and lock, touchdowns, the foot-strike; the start's
+    /// force check first when it lets something go. These are exactly the engine's events
+    /// that change the constraint set ([`EventKind::changes_constraints`]).
+    pub fn event_kinds(&self) -> Vec<EventKind> {
         let mut out = Vec::new();
         if !self.start_released.is_empty() {
-            out.push("start: force check".to_string());
+            out.push(EventKind::StartForceCheck);
         }
         for tr in &self.transitions {
             out.push(match tr {
                 Transition::Release(r) => match r[0] {
-                    Released::Knee => "knee-release".to_string(),
-                    p => format!("release {p}"),
+                    Released::Knee => EventKind::KneeRelease,
+                    Released::Point(leg, p) => EventKind::Release(p.point(leg)),
                 },
                 Transition::Impact(imp) => match imp.kind {
-                    ImpactKind::KneeLock => "knee-lock".to_string(),
+                    ImpactKind::KneeLock => EventKind::KneeLock,
                     ImpactKind::Touchdown { leg, point } if imp.foot_strike => {
-                        format!("foot-strike {}", point.point(leg).name())
+                        EventKind::FootStrike(point.point(leg))
                     }
-                    ImpactKind::Touchdown { leg, point } => {
-                        format!("touchdown {}", point.point(leg).name())
-                    }
+                    ImpactKind::Touchdown { leg, point } => EventKind::Touchdown(point.point(leg)),
                 },
             });
         }
@@ -584,7 +580,7 @@ impl Rules {
                 let label = match kind {
                     ImpactKind::KneeLock => PaperLabel::C.into(),
                     ImpactKind::Touchdown { leg, point } => {
-                        impact_label(shape, leg, point, foot_strike)
+                        impact_label(&shape.hybrid(), leg, point, foot_strike)
                     }
                 };
                 let landed = if foot_strike { post.swapped() } else { post };
@@ -612,30 +608,6 @@ fn apply(mut shape: Shape, set: &[Released]) -> Shape {
         }
     }
     shape
-}
-
-/// The label of a touchdown (MODEL.md 6), as the engine gives it: K, L, M for the foot-strike
-/// with the trailing foot flat, on its toe, in the air; F, G for the swing heel arriving from
-/// the air with the trailing foot flat, on its toe; a descriptive label otherwise.
-fn impact_label(pre: Shape, leg: Leg, point: FootPoint, foot_strike: bool) -> PhaseLabel {
-    let trailing = pre.contacts[0];
-    let old = pre.contacts[leg.index()];
-    if leg == Leg::Two && foot_strike && old != ContactKind::Air {
-        match trailing {
-            ContactKind::Flat => return PaperLabel::K.into(),
-            ContactKind::Toe => return PaperLabel::L.into(),
-            ContactKind::Air => return PaperLabel::M.into(),
-            _ => {}
-        }
-    }
-    if leg == Leg::Two && old == ContactKind::Air && point == FootPoint::Heel {
-        match trailing {
-            ContactKind::Flat => return PaperLabel::F.into(),
-            ContactKind::Toe => return PaperLabel::G.into(),
-            _ => {}
-        }
-    }
-    PhaseLabel::Touchdown(point.point(leg))
 }
 
 /// The cost of an instant that lets `released` constraints go: one force reaching zero at a

@@ -47,7 +47,11 @@ fn spec_events(spec: &SequenceSpec) -> Vec<(String, Vec<String>)> {
             Transition::Impact(imp) => names(&imp.released),
         });
     }
-    spec.event_kinds().into_iter().zip(sets).collect()
+    spec.event_kinds()
+        .iter()
+        .map(|k| k.to_string())
+        .zip(sets)
+        .collect()
 }
 
 /// Simulate `steps` steps of a preset from its start and check the printed sequence of every

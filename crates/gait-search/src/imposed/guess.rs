@@ -142,7 +142,7 @@ impl ImposedWalker {
         let times: Vec<f64> = record
             .events
             .iter()
-            .filter(|e| changes_constraints(&e.kind.to_string()))
+            .filter(|e| e.kind.changes_constraints())
             .map(|e| e.t)
             .collect();
         let skip = usize::from(!self.spec.start_released.is_empty());
@@ -189,15 +189,4 @@ impl ImposedWalker {
         self.forward(&mut orbit)?;
         Ok(orbit)
     }
-}
-
-/// Whether an event of the free engine (by its text) changes the constraint set: the ones an
-/// imposed sequence's transitions stand for.
-fn changes_constraints(kind: &str) -> bool {
-    kind.starts_with("release ")
-        || kind.starts_with("foot-strike ")
-        || kind == "knee-release"
-        || kind == "knee-lock"
-        || kind == "start: force check"
-        || (kind.starts_with("touchdown ") && !kind.contains('('))
 }
