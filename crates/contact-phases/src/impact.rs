@@ -397,6 +397,62 @@ pub struct TouchdownImpact {
     pub outcome: ImpactOutcome,
 }
 
+/// The contacts right after `pt` of `leg` touches down at `q` from `pre`, before the impulse:
+/// the contact made ([`touch`], anchored on the ground under the point), the swing knee latched
+/// if the swing foot arrives from the air with the knee on its stop, and the arriving ankle
+/// rigid or not (`arrival_ankle`, MODEL.md 6 and 6b variant 1).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Arrival {
+    /// The hybrid state with the new contact.
+    pub hybrid: HybridState,
+    /// The foot held perpendicular to its shank during the impact, if any.
+    pub rigid_ankle: Option<Leg>,
+    /// The swing foot arrived from the air with its knee flexed (a shank release, if the
+    /// touchdown is an impact).
+    pub knee_free: bool,
+}
+
+/// See [`Arrival`].
+pub fn arrival(
+    walker: &Walker,
+    pre: &HybridState,
+    q: &[f64],
+    leg: Leg,
+    pt: FootPoint,
+    arrival_ankle: ArrivalAnkle,
+) -> Result<Arrival, ModelError> {
+    let w = walker;
+    let i = leg.index();
+    let old = pre.contact[i];
+    let at = w.position(pt.point(leg), q)?;
+    let heel = w.position(Point::Heel(leg), q).unwrap_or([at[0], 0.0]);
+    let from_air = old == FootContact::Air;
+    let mut h = *pre;
+    h.contact[i] = touch(old, pt, [at[0], 0.0], heel);
+    let knees = w.coords().theta2s.is_some();
+    // A touchdown with the swing knee flexed is a shank release (a failure) only if it is
+    // an impact: the impulse rule may release the new contact again (a foot grazing the
+    // ground), which is no impact at all (MODEL.md 6), whatever the knee does.
+    let swing_arrives = leg == Leg::Two && from_air && knees;
+    let knee_free = swing_arrives && h.knee == KneeState::Free;
+    if swing_arrives && h.knee == KneeState::Stop {
+        h.knee = KneeState::Latched;
+    }
+    let other_flat = matches!(h.contact[1 - i], FootContact::Flat { .. });
+    let rigid_ankle = match arrival_ankle {
+        _ if !from_air => None,
+        ArrivalAnkle::Rigid => Some(leg),
+        ArrivalAnkle::RigidUnlessTrailingFlat if other_flat => None,
+        ArrivalAnkle::RigidUnlessTrailingFlat => Some(leg),
+        ArrivalAnkle::Spring => None,
+    };
+    Ok(Arrival {
+        hybrid: h,
+        rigid_ankle,
+        knee_free,
+    })
+}
+
 /// A touchdown of point `pt` of `leg` at `state` (the pre-impact state): the contact made
 /// ([`touch`]), the swing knee latched if it is on its stop, the arriving ankle rigid or not
 /// (`opts.arrival_ankle`), then [`resolve_impact`] under the impulse rule.
@@ -413,8 +469,6 @@ pub fn touchdown(
     let pre = state.hybrid;
     let i = leg.index();
     let old = pre.contact[i];
-    let at = w.position(pt.point(leg), q)?;
-    let heel = w.position(Point::Heel(leg), q).unwrap_or([at[0], 0.0]);
     let from_air = old == FootContact::Air;
     if leg == Leg::Two && from_air {
         // Armed only while the swing ankle is ahead of the stance ankle: a swing foot that
@@ -426,25 +480,11 @@ pub fn touchdown(
             return Ok(Touchdown::Scuff);
         }
     }
-    let mut h = pre;
-    h.contact[i] = touch(old, pt, [at[0], 0.0], heel);
-    let knees = w.coords().theta2s.is_some();
-    // A touchdown with the swing knee flexed is a shank release (a failure) only if it is
-    // an impact: the impulse rule may release the new contact again (a foot grazing the
-    // ground), which is no impact at all (MODEL.md 6), whatever the knee does.
-    let swing_arrives = leg == Leg::Two && from_air && knees;
-    let knee_free = swing_arrives && h.knee == KneeState::Free;
-    if swing_arrives && h.knee == KneeState::Stop {
-        h.knee = KneeState::Latched;
-    }
-    let other_flat = matches!(h.contact[1 - i], FootContact::Flat { .. });
-    let rigid_ankle = match opts.arrival_ankle {
-        _ if !from_air => None,
-        ArrivalAnkle::Rigid => Some(leg),
-        ArrivalAnkle::RigidUnlessTrailingFlat if other_flat => None,
-        ArrivalAnkle::RigidUnlessTrailingFlat => Some(leg),
-        ArrivalAnkle::Spring => None,
-    };
+    let Arrival {
+        hybrid: h,
+        rigid_ankle,
+        knee_free,
+    } = arrival(w, &pre, q, leg, pt, opts.arrival_ankle)?;
     let kinetic_before = w.kinetic_energy(q, &state.qd)?;
     let impact = ImpactOptions {
         post: PostImpactSet::ImpulseRule,

@@ -22,16 +22,16 @@
 //! solves again if it changed.
 
 use biped_model::{Leg, ModelError, Point, RowId, Walker, Workspace};
-use contact_phases::hybrid::{release, touch};
+use contact_phases::hybrid::release;
 use contact_phases::impact::{
-    apply_released, release_unilateral, resolve_impact, swap_legs, ImpactOptions, PostImpactSet,
-    Unilateral,
+    apply_released, arrival, release_unilateral, resolve_impact, swap_legs, ImpactOptions,
+    PostImpactSet, Unilateral,
 };
 use contact_phases::phase_system::hip_torque;
 use contact_phases::sequence::{ImpactKind, Released, SequenceSpec, Transition};
 use contact_phases::{
-    AnkleMode, ArrivalAnkle, ContactKind, FootContact, FullState, GuardKind, HipSchedule,
-    KneeState, PaperLabel, PhaseSystem, Simulator,
+    AnkleMode, ContactKind, FootContact, FullState, GuardKind, HipSchedule, KneeState, PaperLabel,
+    PhaseSystem, Simulator,
 };
 use integrators::{Advance, Solver, SolverOptions, Stepper};
 
@@ -512,24 +512,10 @@ impl ImposedWalker {
                         (None, None, false)
                     }
                     ImpactKind::Touchdown { leg, point } => {
-                        let i = leg.index();
-                        let old = pre.contact[i];
-                        let at = w.position(point.point(leg), &s.q)?;
-                        let heel = w.position(Point::Heel(leg), &s.q).unwrap_or([at[0], 0.0]);
-                        h.contact[i] = touch(old, point, [at[0], 0.0], heel);
-                        let from_air = old == FootContact::Air;
-                        let knees = w.coords().theta2s.is_some();
-                        if leg == Leg::Two && from_air && knees && h.knee == KneeState::Stop {
-                            h.knee = KneeState::Latched;
-                        }
-                        let other_flat = matches!(h.contact[1 - i], FootContact::Flat { .. });
-                        let rigid = match cfg.sim.arrival_ankle {
-                            _ if !from_air => None,
-                            ArrivalAnkle::Rigid => Some(leg),
-                            ArrivalAnkle::RigidUnlessTrailingFlat if other_flat => None,
-                            ArrivalAnkle::RigidUnlessTrailingFlat => Some(leg),
-                            ArrivalAnkle::Spring => None,
-                        };
+                        let from_air = pre.contact[leg.index()] == FootContact::Air;
+                        let arr = arrival(w, &pre, &s.q, leg, point, cfg.sim.arrival_ankle)?;
+                        h = arr.hybrid;
+                        let rigid = arr.rigid_ankle;
                         (Some((leg, point)), rigid, from_air)
                     }
                 };
