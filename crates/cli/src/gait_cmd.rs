@@ -2,8 +2,9 @@
 //! imposed, the periodic orbit that follows it solved by multiple shooting, its admissibility
 //! margin computed with the binding constraint named; with `--maximize-margin` the free hip
 //! torques are searched for the best margin. An orbit with a positive margin is handed to
-//! the free engine, which must follow the same sequence back to the same section state, and
-//! its Floquet multipliers come from the free engine's step map.
+//! the free engine: `check` reports the sequence it walks from the orbit's section state and
+//! how far from that state it comes back, and the Floquet multipliers come from the free
+//! engine's step map.
 
 use std::path::PathBuf;
 

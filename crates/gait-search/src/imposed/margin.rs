@@ -15,7 +15,11 @@
 //! `min(1, t/tau)`, the order in which it leaves: 1 when let go in an impulse (it leaves with
 //! a velocity), 2 when let go by the force check (its force was negative: it leaves with an
 //! acceleration), 3 when its own force fell smoothly through zero (the guard of a release: it
-//! leaves with a jerk). So a margin does not vanish merely because the sequence says the
+//! leaves with a jerk). The orders follow from complementarity: a normal force `F(t)` that
+//! falls through zero linearly, `F ~ -F' t`, leaves behind a free point whose normal
+//! acceleration is continuous at the release and so grows from zero like `t`: its height grows
+//! like `t^3`; a force found negative (the force check) means a nonzero acceleration at once
+//! (`t^2`); an impulse, a nonzero velocity (`t`). So a margin does not vanish merely because the sequence says the
 //! quantity vanishes there: near that end it is the rate at which the quantity crosses, and
 //! its sign says whether it crosses in the stated direction.
 //!
@@ -191,10 +195,6 @@ fn normal_velocity(w: &Walker, p: Point, s: &FullState) -> Result<f64, ModelErro
     Ok(jac.columns().iter().map(|&(i, col)| col[1] * s.qd[i]).sum())
 }
 
-fn point_of(leg: Leg, pt: FootPoint) -> Point {
-    pt.point(leg)
-}
-
 impl ImposedWalker {
     /// The admissibility margin of `orbit` (see the module docs).
     pub fn margins(&self, orbit: &Orbit, opts: &MarginOptions) -> Result<Margins, ImposedError> {
@@ -228,14 +228,14 @@ impl ImposedWalker {
                 Transition::Release(set) => {
                     for r in set {
                         end_q.push(match *r {
-                            Released::Point(leg, pt) => Quantity::Force(point_of(leg, pt)),
+                            Released::Point(leg, pt) => Quantity::Force(pt.point(leg)),
                             Released::Knee => Quantity::KneeReaction,
                         });
                     }
                 }
                 Transition::Impact(imp) => end_q.push(match imp.kind {
                     ImpactKind::KneeLock => Quantity::KneeFlexion,
-                    ImpactKind::Touchdown { leg, point } => Quantity::Height(point_of(leg, point)),
+                    ImpactKind::Touchdown { leg, point } => Quantity::Height(point.point(leg)),
                 }),
             }
             // What was let go at its start, and how.
@@ -256,7 +256,7 @@ impl ImposedWalker {
                 .iter()
                 .map(|&(r, order)| {
                     let q = match r {
-                        Released::Point(leg, pt) => Quantity::Height(point_of(leg, pt)),
+                        Released::Point(leg, pt) => Quantity::Height(pt.point(leg)),
                         Released::Knee => Quantity::KneeFlexion,
                     };
                     (q, order)
@@ -292,7 +292,7 @@ impl ImposedWalker {
                 };
                 for leg in [Leg::One, Leg::Two] {
                     for &pt in contact_points(st.hybrid.contact[leg.index()]) {
-                        let p = point_of(leg, pt);
+                        let p = pt.point(leg);
                         if let Some(r) = set.row_of(RowId::Normal(p)) {
                             record(Quantity::Force(p), lam[r] / (m * g));
                         }
@@ -323,7 +323,7 @@ impl ImposedWalker {
                         _ => &[],
                     };
                     for &pt in free {
-                        let p = point_of(leg, pt);
+                        let p = pt.point(leg);
                         let h = w.position(p, &st.q)?[1];
                         if contact == ContactKind::Air {
                             scuff = scuff.max(-h);
@@ -365,7 +365,7 @@ impl ImposedWalker {
                 let ps = (g * l).sqrt();
                 for leg in [Leg::One, Leg::Two] {
                     for &pt in contact_points(post.hybrid.contact[leg.index()]) {
-                        let p = point_of(leg, pt);
+                        let p = pt.point(leg);
                         if let Some((_, v)) = impulses.iter().find(|(r, _)| *r == RowId::Normal(p))
                         {
                             imp_entry(Quantity::Impulse(p), v / (m * ps));
@@ -380,7 +380,7 @@ impl ImposedWalker {
                 for u in released {
                     match *u {
                         Unilateral::Contact(leg, pt) => {
-                            let p = point_of(leg, pt);
+                            let p = pt.point(leg);
                             imp_entry(Quantity::Separation(p), normal_velocity(w, p, post)? / ps);
                         }
                         Unilateral::Knee => {
