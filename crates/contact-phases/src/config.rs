@@ -127,6 +127,22 @@ pub enum ArrivalAnkle {
     Spring,
 }
 
+/// Which unilateral constraints the impulse of an impact may release (MODEL.md 6b, variant 6).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum ImpulseRule {
+    /// Every contact (and the knee stop) is checked: the one with the most negative impulse is
+    /// released and the impact solved again, until none is negative (the paper's text; the
+    /// default).
+    #[default]
+    All,
+    /// Only the new contact is checked (a negative impulse there: a graze, no impact). The
+    /// persisting contacts are kept through the impulse, whatever its sign, and released only by
+    /// the continuous force check right after it. A plausible reading of how the paper's code
+    /// ran; it lets the ground pull on a persisting contact for the instant of the impact.
+    NewContact,
+}
+
 /// Where a Poincare section is taken (MODEL.md 7).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
@@ -213,6 +229,8 @@ pub struct SimOptions {
     pub arming: Arming,
     /// The arriving foot's ankle during its touchdown impact. Default `rigid` (MODEL.md 6).
     pub arrival_ankle: ArrivalAnkle,
+    /// Which contacts an impact's impulse may release. Default `all` (MODEL.md 6; 6b variant 6).
+    pub impulse_rule: ImpulseRule,
     /// Touchdown rule; `None` picks by topology (descend with knees, emerge without).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub touchdown: Option<TouchdownRule>,
@@ -237,6 +255,7 @@ impl Default for SimOptions {
             touchdown: None,
             arming: Arming::default(),
             arrival_ankle: ArrivalAnkle::default(),
+            impulse_rule: ImpulseRule::default(),
             sample_dt: 0.0,
         }
     }

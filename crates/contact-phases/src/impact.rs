@@ -24,7 +24,7 @@ use biped_model::{
     Constraint, ConstraintSet, Leg, ModelError, Point, RowId, Stabilization, Walker, Workspace,
 };
 
-use crate::config::{Arming, ArrivalAnkle, HipSchedule};
+use crate::config::{Arming, ArrivalAnkle, HipSchedule, ImpulseRule};
 use crate::hybrid::{
     contact_points, release, touch, AnkleMode, ContactKind, FootContact, FootPoint, HybridState,
     KneeState,
@@ -68,6 +68,19 @@ pub enum PostImpactSet {
     /// The given contacts are the post-impact set: one solve of eq. (15), nothing released
     /// whatever the signs of the impulses (a sequence solver imposing the phases checks them).
     Imposed,
+    /// MODEL.md 6b variant 6 ([`ImpulseRule::NewContact`]): only the arriving contact is
+    /// checked (a negative impulse there: no impact); the persisting contacts are kept through
+    /// the impulse whatever its sign, for the force check after it to release.
+    NewContactOnly,
+}
+
+impl From<ImpulseRule> for PostImpactSet {
+    fn from(rule: ImpulseRule) -> Self {
+        match rule {
+            ImpulseRule::All => PostImpactSet::ImpulseRule,
+            ImpulseRule::NewContact => PostImpactSet::NewContactOnly,
+        }
+    }
 }
 
 /// The rule options of [`resolve_impact`].
@@ -129,6 +142,10 @@ pub fn resolve_impact(
                 worst_unilateral(&h, &set, ws.multipliers(), opts.tol_impulse)
             }
             PostImpactSet::Imposed => None,
+            PostImpactSet::NewContactOnly => opts.arriving.and_then(|(leg, pt)| {
+                let r = set.row_of(RowId::Normal(pt.point(leg)))?;
+                (ws.multipliers()[r] < -opts.tol_impulse).then_some(Unilateral::Contact(leg, pt))
+            }),
         };
         match worst {
             Some(Unilateral::Contact(leg, pt)) if Some((leg, pt)) == opts.arriving => {
@@ -365,6 +382,8 @@ pub struct TouchdownOptions {
     pub arrival_ankle: ArrivalAnkle,
     /// An impulse counts as negative below `-tol_impulse`, N s.
     pub tol_impulse: f64,
+    /// Which contacts the impulse may release (`sim.impulse_rule`).
+    pub impulse_rule: ImpulseRule,
 }
 
 /// What a touchdown of a point was.
@@ -487,7 +506,7 @@ pub fn touchdown(
     } = arrival(w, &pre, q, leg, pt, opts.arrival_ankle)?;
     let kinetic_before = w.kinetic_energy(q, &state.qd)?;
     let impact = ImpactOptions {
-        post: PostImpactSet::ImpulseRule,
+        post: opts.impulse_rule.into(),
         tol_impulse: opts.tol_impulse,
         arriving: Some((leg, pt)),
         rigid_ankle,
@@ -579,12 +598,15 @@ pub struct KneeLockImpact {
     pub arm: bool,
 }
 
-/// The knee-lock impact C at `state`: the knee latched, eq. (15) under the impulse rule.
+/// The knee-lock impact C at `state`: the knee latched, eq. (15) under the impulse rule `rule`
+/// (under [`ImpulseRule::NewContact`] nothing is released: the latch is the new constraint and
+/// it is bilateral).
 pub fn knee_lock(
     walker: &Walker,
     state: &FullState,
     arming: Arming,
     tol_impulse: f64,
+    rule: ImpulseRule,
     ws: &mut Workspace,
 ) -> Result<KneeLockImpact, ModelError> {
     let w = walker;
@@ -592,7 +614,7 @@ pub fn knee_lock(
     h.knee = KneeState::Latched;
     let kinetic_before = w.kinetic_energy(&state.q, &state.qd)?;
     let opts = ImpactOptions {
-        post: PostImpactSet::ImpulseRule,
+        post: rule.into(),
         tol_impulse,
         arriving: None,
         rigid_ankle: None,

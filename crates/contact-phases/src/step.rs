@@ -293,6 +293,7 @@ impl<'a> StepRun<'a> {
         let opts = TouchdownOptions {
             arrival_ankle: sim.config.sim.arrival_ankle,
             tol_impulse: sim.tol_impulse,
+            impulse_rule: sim.config.sim.impulse_rule,
         };
         let hit = match touchdown(w, &self.st, leg, pt, &opts, &mut self.ws)? {
             Touchdown::Scuff => {
@@ -396,6 +397,7 @@ impl<'a> StepRun<'a> {
             &self.st,
             sim.config.sim.arming,
             sim.tol_impulse,
+            sim.config.sim.impulse_rule,
             &mut self.ws,
         )?;
         let impact = (

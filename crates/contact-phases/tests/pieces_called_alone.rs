@@ -16,8 +16,8 @@ use contact_phases::phase_system::{ankle_torques, hip_torque, WORK_INTEGRALS};
 use contact_phases::section::solve_velocities;
 use contact_phases::{
     resolve_impact, AnkleMode, ArrivalAnkle, FootContact, FootPoint, FullState, GuardKind,
-    HybridState, ImpactOptions, KneeState, PaperLabel, PhaseSystem, PostImpactSet, Simulator,
-    Unilateral, WalkerConfig,
+    HybridState, ImpactOptions, ImpulseRule, KneeState, PaperLabel, PhaseSystem, PostImpactSet,
+    Simulator, Unilateral, WalkerConfig,
 };
 use integrators::System;
 
@@ -156,6 +156,7 @@ fn the_impulse_rule_releases_the_tensile_heel() {
     let td = TouchdownOptions {
         arrival_ankle: ArrivalAnkle::Rigid,
         tol_impulse: 1e-9,
+        impulse_rule: ImpulseRule::All,
     };
     let Touchdown::Impact(hit) =
         touchdown(w, &state, Leg::Two, FootPoint::Heel, &td, &mut ws).unwrap()
@@ -193,4 +194,154 @@ fn the_phase_system_is_the_kkt_solve_of_its_phase() {
     let lam: Vec<f64> = kkt.multipliers.iter().map(|m| m.1).collect();
     assert_eq!(sys.multipliers(), &lam[..]);
     assert_eq!(sys.constraints(), &set);
+}
+
+/// MODEL.md 6b variant 6 (`sim.impulse_rule = "new-contact"`): at the heel-strike of the
+/// scene, where the paper's rule releases the pulling trailing heel, the new-contact rule keeps
+/// every persisting contact through the impulse: the impact is eq. (15) on the full contact set
+/// (solved here with `biped-model` directly from hand-built rows), the trailing heel's impulse
+/// pulls, and nothing is released by the impulse.
+#[test]
+fn the_new_contact_rule_keeps_the_persisting_contacts_through_the_impulse() {
+    let s = scene();
+    let w = s.sim.walker();
+    let state = FullState {
+        t: 0.0,
+        q: s.q.clone(),
+        qd: s.qd.clone(),
+        hybrid: s.pre,
+    };
+    let td = TouchdownOptions {
+        arrival_ankle: ArrivalAnkle::Rigid,
+        tol_impulse: 1e-9,
+        impulse_rule: ImpulseRule::NewContact,
+    };
+    let mut ws = Workspace::new();
+    let Touchdown::Impact(hit) =
+        touchdown(w, &state, Leg::Two, FootPoint::Heel, &td, &mut ws).unwrap()
+    else {
+        panic!("the heel strikes");
+    };
+    assert_eq!(hit.label, PaperLabel::F.into());
+    assert!(
+        hit.outcome.released.is_empty(),
+        "{:?}",
+        hit.outcome.released
+    );
+    assert!(matches!(
+        hit.outcome.hybrid.contact[0],
+        FootContact::Flat { .. }
+    ));
+    let h = all_held(&s);
+    let mut rows = h.constraints(w).unwrap().constraints().to_vec();
+    rows.push(Constraint::FootLocked(Leg::Two));
+    let set = ConstraintSet::new(w, &rows).unwrap();
+    let direct = w.impact_solve(&s.q, &s.qd, &set).unwrap();
+    for (a, b) in hit.outcome.qd.iter().zip(&direct.qd_plus) {
+        assert!((a - b).abs() <= 1e-9 * (1.0 + b.abs()), "{a} vs {b}");
+    }
+    let heel1 = value(&hit.outcome.impulses, RowId::Normal(Point::Heel(Leg::One)));
+    let heel1_direct = direct
+        .impulses
+        .iter()
+        .find(|(n, _)| n == "heel1.normal")
+        .unwrap()
+        .1;
+    assert!((heel1 - heel1_direct).abs() <= 1e-9 * (1.0 + heel1.abs()));
+    assert!(
+        heel1 < 0.0,
+        "the trailing heel pulls for the instant: {heel1}"
+    );
+    let heel2 = value(&hit.outcome.impulses, RowId::Normal(Point::Heel(Leg::Two)));
+    assert!(heel2 > 0.0, "the arriving heel pushes: {heel2}");
+}
+
+/// Where the paper's rule releases nothing, the new-contact rule is the paper's rule, bit for
+/// bit; where it releases a persisting contact, the new-contact rule keeps it. Over a grid of
+/// pre-impact velocities of the scene (leg rates, both directions), both cases must occur.
+#[test]
+fn the_new_contact_rule_reduces_to_the_paper_rule_when_nothing_pulls() {
+    let s = scene();
+    let w = s.sim.walker();
+    let c = *w.coords();
+    let mut ws = Workspace::new();
+    let (mut same, mut kept) = (0, 0);
+    for i in 0..9 {
+        for j in 0..9 {
+            let r1 = -2.0 + 0.5 * i as f64;
+            let r2 = -2.0 + 0.5 * j as f64;
+            let Ok(qd) = solve_velocities(w, &s.pre, &s.q, &[(c.theta1, r1), (c.theta2, r2)])
+            else {
+                continue;
+            };
+            let state = FullState {
+                t: 0.0,
+                q: s.q.clone(),
+                qd,
+                hybrid: s.pre,
+            };
+            let run = |rule: ImpulseRule, ws: &mut Workspace| {
+                let td = TouchdownOptions {
+                    arrival_ankle: ArrivalAnkle::Rigid,
+                    tol_impulse: 1e-9,
+                    impulse_rule: rule,
+                };
+                touchdown(w, &state, Leg::Two, FootPoint::Heel, &td, ws).unwrap()
+            };
+            let (paper, new) = (
+                run(ImpulseRule::All, &mut ws),
+                run(ImpulseRule::NewContact, &mut ws),
+            );
+            match (&paper, &new) {
+                (Touchdown::Impact(a), Touchdown::Impact(b)) if a.outcome.released.is_empty() => {
+                    assert_eq!(a, b, "rates ({r1}, {r2})");
+                    same += 1;
+                }
+                (Touchdown::Impact(a), Touchdown::Impact(b)) => {
+                    assert!(b.outcome.released.is_empty(), "rates ({r1}, {r2})");
+                    assert_eq!(b.outcome.hybrid.contact[0].kind(), s.pre.contact[0].kind());
+                    assert!(a
+                        .outcome
+                        .released
+                        .iter()
+                        .all(|u| *u != Unilateral::Contact(Leg::Two, FootPoint::Heel)));
+                    kept += 1;
+                }
+                _ => {}
+            }
+        }
+    }
+    eprintln!(
+        "{same} impacts alike, {kept} where the new-contact rule keeps what the paper's releases"
+    );
+    assert!(same > 0 && kept > 0, "{same} alike, {kept} kept");
+}
+
+/// The energy ledger closes under the new-contact rule: the scene's step and three steps of
+/// the `gait5` preset.
+#[test]
+fn the_ledger_closes_under_the_new_contact_rule() {
+    let s = scene();
+    let mut cfg = s.sim.config().clone();
+    cfg.sim.impulse_rule = ImpulseRule::NewContact;
+    let sim = Simulator::new(cfg).unwrap();
+    let start = FullState {
+        t: 0.0,
+        q: s.q.clone(),
+        qd: s.qd.clone(),
+        hybrid: s.pre,
+    };
+    let (rec, _) = sim.step(&start).unwrap();
+    let mut records = vec![rec];
+    let mut cfg = WalkerConfig::preset("gait5").unwrap();
+    cfg.sim.impulse_rule = ImpulseRule::NewContact;
+    let sim = Simulator::new(cfg).unwrap();
+    let run = sim.simulate(&sim.start_state().unwrap(), 3).unwrap();
+    assert_eq!(run.steps.len(), 3, "gait5 walks under the new-contact rule");
+    records.extend(run.steps);
+    for r in &records {
+        let res = r.ledger.residual / r.energy_scale;
+        assert!(res.abs() < 1e-8, "{}: ledger residual {res:e}", r.sequence);
+        assert!(r.ledger.impacts <= 0.0, "impacts only dissipate");
+    }
 }

@@ -399,3 +399,86 @@ fn a_free_configuration_path_with_a_target_the_slope_that_gives_a_step_time() {
     assert!(distance(&z0, &z1) < 1e-8);
     assert!((rec.step_time - 1.01 * t0).abs() < 1e-8);
 }
+
+/// The guided flow (the imposed sequence's own event-driven flow, `ImposedWalker::guided`)
+/// from a walking preset's fixed point is the free engine's step: the same segment durations
+/// (the free engine's event times, to 1e-8 s) and the same orbit, so its periodicity gap is
+/// the fixed point's residual.
+#[test]
+fn the_guided_flow_from_a_fixed_point_is_the_free_step() {
+    for preset in ["gait5", "prototype", "compass-gait"] {
+        let map = WalkerMap::new(WalkerConfig::preset(preset).unwrap()).unwrap();
+        let fp = find_fixed_point(&map, map.start(), &NewtonOptions::default()).unwrap();
+        let Case {
+            mut model, guess, ..
+        } = case(preset);
+        let sim = model.simulator().clone();
+        let start = sim.state_from_section(map.trailing(), &fp.z).unwrap();
+        let mut st = start.clone();
+        for r in &model.spec().start_released.clone() {
+            let u = match *r {
+                contact_phases::sequence::Released::Point(leg, pt) => {
+                    contact_phases::Unilateral::Contact(leg, pt)
+                }
+                contact_phases::sequence::Released::Knee => contact_phases::Unilateral::Knee,
+            };
+            contact_phases::impact::release_unilateral(sim.walker(), &mut st, u);
+        }
+        let (orbit, gap) = model.guided(&st, &guess.p, 0.01, 2.0).unwrap();
+        let dt = distance(&orbit.t, &guess.t);
+        eprintln!("{preset}: gap {gap:e}, durations within {dt:e} s of the free step's");
+        assert!(dt < 1e-8, "{preset}: {:?} vs {:?}", orbit.t, guess.t);
+        assert!(gap < 1e-8, "{preset}: gap {gap:e}");
+    }
+}
+
+/// Under the new-contact rule (MODEL.md 6b variant 6) the margins of an orbit whose impacts
+/// release nothing are the paper rule's, less the impulses of the persisting contacts (the
+/// knee lock's stance-foot impulses, the foot-strike's trailing ones): the new contact's own
+/// impulse is the only one checked.
+#[test]
+fn the_new_contact_rule_checks_only_the_arriving_impulse() {
+    let Case {
+        mut model, guess, ..
+    } = case("gait5");
+    let sol = solve_imposed(&mut model, &guess, &ShootingOptions::default()).unwrap();
+    assert!(sol.converged());
+    let paper = model
+        .margins(&sol.orbit, &MarginOptions::default())
+        .unwrap();
+    let mut cfg = model.simulator().config().clone();
+    cfg.sim.impulse_rule = contact_phases::ImpulseRule::NewContact;
+    let sim = contact_phases::Simulator::new(cfg).unwrap();
+    let mut nc = ImposedWalker::new(sim, model.spec().clone(), vec![]);
+    nc.derive_plan(&sol.orbit).unwrap();
+    let new = nc.margins(&sol.orbit, &MarginOptions::default()).unwrap();
+    use contact_phases::sequence::{ImpactKind, Transition};
+    use gait_search::imposed::Quantity;
+    let spec = model.spec();
+    let arriving = |e: &gait_search::imposed::MarginEntry| match &spec.transitions[e.segment] {
+        Transition::Impact(imp) => match imp.kind {
+            ImpactKind::Touchdown { leg, point } => Some(point.point(leg)),
+            ImpactKind::KneeLock => None,
+        },
+        Transition::Release(_) => None,
+    };
+    assert!(spec
+        .transitions
+        .iter()
+        .all(|t| !matches!(t, Transition::Impact(i) if !i.released.is_empty())));
+    let expected: Vec<_> = paper
+        .entries
+        .iter()
+        .filter(|e| match e.quantity {
+            Quantity::Impulse(p) => arriving(e) == Some(p),
+            Quantity::KneeImpulse => false,
+            _ => true,
+        })
+        .copied()
+        .collect();
+    assert!(
+        expected.len() < paper.entries.len(),
+        "some impulses are dropped"
+    );
+    assert_eq!(new.entries, expected);
+}

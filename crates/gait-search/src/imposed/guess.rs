@@ -2,11 +2,13 @@
 //! orbit of another sequence aligned segment by segment, and the forward pass that makes a
 //! rough guess continuous.
 
+use biped_model::{Leg, RowId};
 use contact_phases::impact::release_unilateral;
-use contact_phases::sequence::SequenceSpec;
+use contact_phases::phase_system::ARM_MARGIN;
+use contact_phases::sequence::{ImpactKind, Released, SequenceSpec, Transition};
 use contact_phases::{AnkleMode, ContactKind, FullState, PaperLabel};
 
-use super::{unilateral, ImposedError, ImposedWalker};
+use super::{unilateral, GuidedStop, ImposedError, ImposedWalker};
 use crate::shooting::{Orbit, Segments};
 
 impl ImposedWalker {
@@ -188,5 +190,161 @@ impl ImposedWalker {
         };
         self.forward(&mut orbit)?;
         Ok(orbit)
+    }
+
+    /// A guess by the imposed sequence's own event-driven flow (a guided simulation): from
+    /// `start` (a state of the first segment's shape, projected onto its constraints), each
+    /// segment runs until its transition's guard (the force of the released point, the height
+    /// of the arriving point, the knee angle) first changes sign, located by bisection to
+    /// `1e-12` s; the transition is then applied as imposed, whatever the signs the free
+    /// engine's rules would see. Only periodicity is left unsatisfied: the distance between
+    /// the state the last transition leads to and the start is returned with the orbit.
+    /// Durations are searched in steps of `dt` up to `t_max` per segment.
+    pub fn guided(
+        &mut self,
+        start: &FullState,
+        p: &[f64],
+        dt: f64,
+        t_max: f64,
+    ) -> Result<(Orbit, f64), ImposedError> {
+        let no = |reason: &'static str| ImposedError::Guess { reason };
+        if !(dt > 0.0 && t_max > dt) {
+            return Err(no("guided flow: dt must be positive and under t_max"));
+        }
+        let dim = self.dim(0);
+        let segs = self.spec.segments.len();
+        self.plan[0] = start.hybrid.ankle;
+        let mut x = vec![0.0; dim];
+        self.coords(start, &mut x);
+        {
+            let w = self.walker();
+            let mut s0 = self.state(w, 0, &x)?;
+            Self::project(w, &mut s0, &mut biped_model::Workspace::new())?;
+            self.coords(&s0, &mut x);
+        }
+        let mut orbit = Orbit {
+            x: vec![x.clone(); segs],
+            t: vec![0.0; segs],
+            p: p.to_vec(),
+        };
+        let mut next = vec![0.0; dim];
+        for i in 0..segs {
+            let xi = orbit.x[i].clone();
+            // The direction of the crossing: a contact force or a height falls through zero;
+            // the knee angle and the knee stop's multiplier (the negative of its reaction)
+            // rise through it (the shot's guards).
+            let rising = match &self.spec.transitions[i] {
+                Transition::Impact(imp) => imp.kind == ImpactKind::KneeLock,
+                Transition::Release(set) => set.first() == Some(&Released::Knee),
+            };
+            // A swing foot arriving from the air strikes only once armed (its ankle ahead of
+            // the stance ankle, MODEL.md 6) and coming down (`descend`): before that, passing
+            // under the ground is scuffing.
+            let swing_touchdown = matches!(
+                &self.spec.transitions[i],
+                Transition::Impact(imp) if matches!(imp.kind, ImpactKind::Touchdown { leg: Leg::Two, .. })
+            ) && self.spec.segments[i].shape.contacts[1] == ContactKind::Air;
+            let arm = ARM_MARGIN * self.walker().params().leg_length;
+            let before = |(g, ahead): (f64, f64)| {
+                if rising {
+                    g < 0.0
+                } else {
+                    g > 0.0 && (!swing_touchdown || ahead >= arm)
+                }
+            };
+            let guard = |t: f64| {
+                self.shot(i, &xi, t, p, true, None)
+                    .map(|e| (e.guard, e.ahead))
+            };
+            // The arriving point of a touchdown: a crossing where its impulse would pull is a
+            // graze, no impact (MODEL.md 6); the scan goes on past it.
+            let arriving = match &self.spec.transitions[i] {
+                Transition::Impact(imp) => match imp.kind {
+                    ImpactKind::Touchdown { leg, point } => Some(point.point(leg)),
+                    ImpactKind::KneeLock => None,
+                },
+                Transition::Release(_) => None,
+            };
+            let grazes = |t: f64| -> bool {
+                let Some(pt) = arriving else { return false };
+                let mut tr = super::Trace::default();
+                if self.shot(i, &xi, t, p, true, Some((&mut tr, 2))).is_err() {
+                    return false;
+                }
+                tr.impact.is_some_and(|imp| {
+                    imp.impulses
+                        .iter()
+                        .any(|(r, v)| *r == RowId::Normal(pt) && *v < 0.0)
+                })
+            };
+            let mut t = 0.125 * dt.min(1e-3);
+            let mut found = None;
+            let mut stop = GuidedStop::NoCrossing;
+            'scan: while t <= t_max {
+                let (mut a, mut b) = (t, None);
+                let mut armed = false;
+                while t <= t_max {
+                    match guard(t) {
+                        Ok(g) if g.0.is_finite() && before(g) => {
+                            armed = true;
+                            a = t;
+                        }
+                        Ok(g) if g.0.is_finite() && armed && (rising || g.0 <= 0.0) => {
+                            b = Some(t);
+                            break;
+                        }
+                        Ok(g) if g.0.is_finite() => a = t,
+                        Ok(_) => break 'scan,
+                        Err(_) => {
+                            stop = GuidedStop::ShotFailed;
+                            break 'scan;
+                        }
+                    }
+                    t = if t < dt { dt } else { t + dt };
+                }
+                let Some(mut b) = b else { break };
+                while b - a > 1e-12 {
+                    let m = 0.5 * (a + b);
+                    match guard(m) {
+                        Ok(g) if g.0.is_finite() && (before(g) || !rising && g.0 > 0.0) => a = m,
+                        Ok(g) if g.0.is_finite() => b = m,
+                        _ => {
+                            return Err(ImposedError::Guided {
+                                segment: i,
+                                label: self.spec.segments[i].label,
+                                reason: GuidedStop::ShotFailed,
+                            })
+                        }
+                    }
+                }
+                if grazes(b) {
+                    t = b + 0.125 * dt.min(1e-3);
+                    continue;
+                }
+                found = Some(b);
+                break;
+            }
+            let Some(b) = found else {
+                return Err(ImposedError::Guided {
+                    segment: i,
+                    label: self.spec.segments[i].label,
+                    reason: stop,
+                });
+            };
+            orbit.t[i] = b;
+            let end = self.shot(i, &xi, b, p, true, None)?;
+            self.coords(&end.next, &mut next);
+            if i + 1 < segs {
+                self.plan[i + 1] = end.next.hybrid.ankle;
+                orbit.x[i + 1] = next.clone();
+            }
+        }
+        let n = 2 * self.walker().dof();
+        let gap = next[..n]
+            .iter()
+            .zip(&orbit.x[0][..n])
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        Ok((orbit, gap))
     }
 }

@@ -45,7 +45,9 @@ use contact_phases::hybrid::contact_points;
 use contact_phases::impact::Unilateral;
 use contact_phases::phase_system::hip_torque;
 use contact_phases::sequence::{ImpactKind, Released, Transition};
-use contact_phases::{ContactKind, FootPoint, FullState, KneeState, PhaseLabel, PhaseSystem};
+use contact_phases::{
+    ContactKind, FootPoint, FullState, ImpulseRule, KneeState, PhaseLabel, PhaseSystem,
+};
 
 use super::{ImposedError, ImposedWalker, Trace};
 use crate::shooting::Orbit;
@@ -210,6 +212,7 @@ impl ImposedWalker {
         let mut scuff: f64 = 0.0;
         let mut t0 = 0.0;
         let tau = 0.1 * (l / g).sqrt();
+        let new_contact = self.simulator().config().sim.impulse_rule == ImpulseRule::NewContact;
         for i in 0..segs {
             let mut trace = Trace::default();
             self.shot(
@@ -249,7 +252,12 @@ impl ImposedWalker {
                         .enumerate()
                         .map(|(k, r)| (*r, if k == 0 { 3 } else { 2 }))
                         .collect(),
-                    Transition::Impact(imp) => imp.released.iter().map(|r| (*r, 1)).collect(),
+                    // Let go in the impulse (order 1), or under the new-contact rule by the
+                    // force check right after it (order 2).
+                    Transition::Impact(imp) => {
+                        let order = if new_contact { 2 } else { 1 };
+                        imp.released.iter().map(|r| (*r, order)).collect()
+                    }
                 }
             };
             let start_q: Vec<(Quantity, i32)> = start_set
@@ -366,13 +374,20 @@ impl ImposedWalker {
                 for leg in [Leg::One, Leg::Two] {
                     for &pt in contact_points(post.hybrid.contact[leg.index()]) {
                         let p = pt.point(leg);
+                        // Under the new-contact rule only the arriving contact's sign counts.
+                        if traced.new_contact_only.is_some_and(|a| a != Some(p)) {
+                            continue;
+                        }
                         if let Some((_, v)) = impulses.iter().find(|(r, _)| *r == RowId::Normal(p))
                         {
                             imp_entry(Quantity::Impulse(p), v / (m * ps));
                         }
                     }
                 }
-                if post.hybrid.knee == KneeState::Stop && w.coords().theta2s.is_some() {
+                if post.hybrid.knee == KneeState::Stop
+                    && w.coords().theta2s.is_some()
+                    && traced.new_contact_only.is_none()
+                {
                     if let Some((_, v)) = impulses.iter().find(|(r, _)| *r == RowId::KneeLock) {
                         imp_entry(Quantity::KneeImpulse, -v / (m * ps * l));
                     }

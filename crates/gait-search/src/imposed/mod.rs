@@ -29,6 +29,7 @@ use contact_phases::impact::{
 };
 use contact_phases::phase_system::hip_torque;
 use contact_phases::sequence::{ImpactKind, Released, SequenceSpec, Transition};
+use contact_phases::ImpulseRule;
 use contact_phases::{
     AnkleMode, ContactKind, FootContact, FullState, GuardKind, HipSchedule, KneeState, PaperLabel,
     PhaseSystem, Simulator,
@@ -64,6 +65,27 @@ pub enum ImposedError {
         /// What differed.
         reason: &'static str,
     },
+    /// The guided flow ([`ImposedWalker::guided`]) could not follow segment `segment`.
+    #[error("guided flow, segment {segment} ({label}): {reason}")]
+    Guided {
+        /// The segment (0-based).
+        segment: usize,
+        /// Its label.
+        label: contact_phases::PhaseLabel,
+        /// Why.
+        reason: GuidedStop,
+    },
+}
+
+/// Why the guided flow stopped in a segment.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum GuidedStop {
+    /// Its transition's guard did not cross zero (in its direction, armed) within `t_max`.
+    #[error("its transition's guard never crosses zero")]
+    NoCrossing,
+    /// A shot failed (the integration or the constraints) before the crossing was found.
+    #[error("a shot failed before its transition")]
+    ShotFailed,
 }
 
 /// The seven-link walker (or any walker of the engine) with a phase sequence imposed.
@@ -178,6 +200,8 @@ struct ShotEnd {
     next: FullState,
     /// The swing (leading) ankle's x at the end of the flow, before the transition, m.
     lead_x: f64,
+    /// How far the swing ankle is ahead of the stance ankle there, m.
+    ahead: f64,
 }
 
 /// What a traced shot records for the admissibility margins.
@@ -199,6 +223,9 @@ struct TracedImpact {
     post: FullState,
     /// The constraints let go in the impulse.
     released: Vec<Unilateral>,
+    /// Under the new-contact rule: the arriving contact, the only one whose impulse is checked
+    /// (`None` at a knee lock, where none is).
+    new_contact_only: Option<Option<Point>>,
 }
 
 impl ImposedWalker {
@@ -464,6 +491,7 @@ impl ImposedWalker {
             tr.samples.push((t, at));
         }
         let lead_x = w.position(Point::Ankle(Leg::Two), &s.q)?[0];
+        let ahead = lead_x - w.position(Point::Ankle(Leg::One), &s.q)?[0];
         // The guard of the transition, scaled.
         let prm = w.params();
         let mg = prm.total_mass * prm.gravity;
@@ -521,7 +549,12 @@ impl ImposedWalker {
                 };
                 let released: Vec<Unilateral> =
                     imp.released.iter().map(|r| unilateral(*r)).collect();
-                for u in &released {
+                // Under the new-contact rule (MODEL.md 6b variant 6) the impulse keeps every
+                // persisting contact; what the sequence lets go at the impact, the force check
+                // right after it releases.
+                let new_contact = cfg.sim.impulse_rule == ImpulseRule::NewContact;
+                let by_impulse: &[Unilateral] = if new_contact { &[] } else { &released };
+                for u in by_impulse {
                     match *u {
                         Unilateral::Knee => h.knee = KneeState::Free,
                         Unilateral::Contact(leg, pt) => {
@@ -551,7 +584,9 @@ impl ImposedWalker {
                     tr.impact = Some(TracedImpact {
                         impulses: out.impulses.clone(),
                         post: s.clone(),
-                        released: released.clone(),
+                        released: by_impulse.to_vec(),
+                        new_contact_only: new_contact
+                            .then(|| arriving.map(|(leg, pt)| pt.point(leg))),
                     });
                 }
                 if let ImpactKind::Touchdown { leg, .. } = imp.kind {
@@ -560,8 +595,14 @@ impl ImposedWalker {
                     }
                 }
                 let touchdown = matches!(imp.kind, ImpactKind::Touchdown { .. });
-                let mut resets = Vec::new();
-                apply_released(w, &mut s, &pre, &released, touchdown, &mut resets);
+                if new_contact {
+                    for u in &released {
+                        release_unilateral(w, &mut s, *u);
+                    }
+                } else {
+                    let mut resets = Vec::new();
+                    apply_released(w, &mut s, &pre, &released, touchdown, &mut resets);
+                }
                 if imp.foot_strike {
                     swap_legs(w, &mut s);
                     s.hybrid.ankle[0] = if self.flat() {
@@ -582,6 +623,7 @@ impl ImposedWalker {
             guard,
             next: s,
             lead_x,
+            ahead,
         })
     }
 
