@@ -17,7 +17,7 @@ use gait_search::imposed::{
     best_margin, solve_imposed, BestMarginOptions, ImposedWalker, MarginOptions, Target,
 };
 use gait_search::shooting::{Orbit, ShootingOptions};
-use gait_search::{find_fixed_point, NewtonOptions, StepMap, WalkerMap, WalkerMapOptions};
+use gait_search::{find_fixed_point, NewtonOptions, WalkerMap, WalkerMapOptions};
 use serde_json::{json, Value};
 
 use crate::walker_args::user;
@@ -297,36 +297,14 @@ pub fn gait(args: &GaitArgs) -> Result<(String, bool), UserError> {
     let mut stable = Value::Null;
     let mut specific_resistance = Value::Null;
     if margins.margin > 0.0 {
-        let free_sim = Simulator::new(gait_cfg.clone()).map_err(user)?;
-        if let Ok((rec, next)) = free_sim.step(&section) {
-            let diff = next.map_or(f64::INFINITY, |n| {
-                let (_, zn) = section_from_state(&w, &n);
-                zn.iter()
-                    .zip(&z)
-                    .map(|(a, b)| (a - b).abs())
-                    .fold(0.0, f64::max)
-            });
-            check = json!({"sequence": sequence_text(&rec.phases), "max_state_diff": diff});
-            specific_resistance = json!(rec.specific_resistance);
+        let fc = free_engine_check(&gait_cfg, &section, args.rtol)?;
+        if let Some((seq, diff, sr)) = &fc.step {
+            check = json!({"sequence": seq, "max_state_diff": diff});
+            specific_resistance = json!(sr);
         }
-        let map_opts = WalkerMapOptions {
-            rtol: Some(args.rtol),
-            atol: Some(args.rtol),
-            trailing: Some(trailing),
-            memory: Some(memory),
-        };
-        if let Ok(map) = WalkerMap::with_options(gait_cfg.clone(), map_opts) {
-            if let Ok(fp) = find_fixed_point(&map, &z, &NewtonOptions::default()) {
-                if let Ok(f) = fp.floquet() {
-                    multipliers = json!(f
-                        .multipliers
-                        .iter()
-                        .map(|m| vec![m.re, m.im])
-                        .collect::<Vec<_>>());
-                    stable = json!(f.stable);
-                }
-            }
-            let _ = map.dim();
+        if let Some((ms, st)) = &fc.multipliers {
+            multipliers = json!(ms.iter().map(|m| vec![m.0, m.1]).collect::<Vec<_>>());
+            stable = json!(st);
         }
     }
     if let Some(p) = &args.out {
@@ -430,4 +408,56 @@ pub fn gait(args: &GaitArgs) -> Result<(String, bool), UserError> {
         wln!(report, "wrote      {}", p.display());
     }
     Ok((report, true))
+}
+
+/// The free engine at an imposed orbit's section state: the sequence it walks in one step,
+/// how far from the section state it comes back, the step's specific resistance, and the
+/// Floquet multipliers of the fixed point it converges to from there (with whether it is
+/// stable), where each could be computed.
+pub(crate) struct FreeCheck {
+    /// `(sequence, max |z' - z|, specific resistance)`.
+    pub step: Option<(String, f64, Option<f64>)>,
+    /// `((re, im) of each multiplier, stable)`.
+    pub multipliers: Option<(Vec<(f64, f64)>, bool)>,
+}
+
+/// See [`FreeCheck`]: `gait_cfg` the gait's configuration (its torques set), `section` the
+/// orbit's section state, `rtol` the step map's tolerance.
+pub(crate) fn free_engine_check(
+    gait_cfg: &WalkerConfig,
+    section: &contact_phases::FullState,
+    rtol: f64,
+) -> Result<FreeCheck, UserError> {
+    let free_sim = Simulator::new(gait_cfg.clone()).map_err(user)?;
+    let w = free_sim.walker().clone();
+    let (trailing, z) = section_from_state(&w, section);
+    let memory =
+        trailing == ContactKind::Flat && z.len() == section_names(ContactKind::Flat, true).len();
+    let step = free_sim.step(section).ok().map(|(rec, next)| {
+        let diff = next.map_or(f64::INFINITY, |n| {
+            let (_, zn) = section_from_state(&w, &n);
+            zn.iter()
+                .zip(&z)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max)
+        });
+        (sequence_text(&rec.phases), diff, rec.specific_resistance)
+    });
+    let map_opts = WalkerMapOptions {
+        rtol: Some(rtol),
+        atol: Some(rtol),
+        trailing: Some(trailing),
+        memory: Some(memory),
+    };
+    let multipliers = WalkerMap::with_options(gait_cfg.clone(), map_opts)
+        .ok()
+        .and_then(|map| find_fixed_point(&map, &z, &NewtonOptions::default()).ok())
+        .and_then(|fp| fp.floquet().ok())
+        .map(|f| {
+            (
+                f.multipliers.iter().map(|m| (m.re, m.im)).collect(),
+                f.stable,
+            )
+        });
+    Ok(FreeCheck { step, multipliers })
 }

@@ -17,6 +17,7 @@ mod plot;
 mod progress;
 mod reproduce_cmd;
 mod simulate_cmd;
+mod survey_cmd;
 mod walker_args;
 
 use std::io::Write;
@@ -74,6 +75,10 @@ enum Command {
     /// binding constraint, the free engine's check, the multipliers.
     #[command(allow_negative_numbers = true)]
     Gait(gait_cmd::GaitArgs),
+    /// The paper's five phase sequences over total masses and impact-model variants: the best
+    /// admissibility margin of each, its binding constraint, and where positive the gait.
+    #[command(allow_negative_numbers = true)]
+    Survey(survey_cmd::SurveyArgs),
 }
 
 /// `writeln!` into a `String` (which cannot fail).
@@ -219,6 +224,7 @@ fn main() -> ExitCode {
             }
             text
         }),
+        Command::Survey(args) => survey_cmd::survey_cmd(&args),
     };
     match result {
         Ok(text) => {

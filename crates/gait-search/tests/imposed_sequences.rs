@@ -424,7 +424,7 @@ fn the_guided_flow_from_a_fixed_point_is_the_free_step() {
             };
             contact_phases::impact::release_unilateral(sim.walker(), &mut st, u);
         }
-        let (orbit, gap) = model.guided(&st, &guess.p, 0.01, 2.0).unwrap();
+        let (orbit, gap) = model.guided(&st, 0, &guess.p, 0.01, 2.0).unwrap();
         let dt = distance(&orbit.t, &guess.t);
         eprintln!("{preset}: gap {gap:e}, durations within {dt:e} s of the free step's");
         assert!(dt < 1e-8, "{preset}: {:?} vs {:?}", orbit.t, guess.t);

@@ -193,7 +193,8 @@ impl ImposedWalker {
     }
 
     /// A guess by the imposed sequence's own event-driven flow (a guided simulation): from
-    /// `start` (a state of the first segment's shape, projected onto its constraints), each
+    /// `start` (a state of segment `first`'s shape, projected onto its constraints; the flow
+    /// goes round the cycle from there and back to it), each
     /// segment runs until its transition's guard (the force of the released point, the height
     /// of the arriving point, the knee angle) first changes sign, located by bisection to
     /// `1e-12` s; the transition is then applied as imposed, whatever the signs the free
@@ -203,6 +204,7 @@ impl ImposedWalker {
     pub fn guided(
         &mut self,
         start: &FullState,
+        first: usize,
         p: &[f64],
         dt: f64,
         t_max: f64,
@@ -213,12 +215,15 @@ impl ImposedWalker {
         }
         let dim = self.dim(0);
         let segs = self.spec.segments.len();
-        self.plan[0] = start.hybrid.ankle;
+        if first >= segs {
+            return Err(no("guided flow: no such first segment"));
+        }
+        self.plan[first] = start.hybrid.ankle;
         let mut x = vec![0.0; dim];
         self.coords(start, &mut x);
         {
             let w = self.walker();
-            let mut s0 = self.state(w, 0, &x)?;
+            let mut s0 = self.state(w, first, &x)?;
             Self::project(w, &mut s0, &mut biped_model::Workspace::new())?;
             self.coords(&s0, &mut x);
         }
@@ -228,7 +233,8 @@ impl ImposedWalker {
             p: p.to_vec(),
         };
         let mut next = vec![0.0; dim];
-        for i in 0..segs {
+        for k in 0..segs {
+            let i = (first + k) % segs;
             let xi = orbit.x[i].clone();
             // The direction of the crossing: a contact force or a height falls through zero;
             // the knee angle and the knee stop's multiplier (the negative of its reaction)
@@ -245,17 +251,14 @@ impl ImposedWalker {
                 Transition::Impact(imp) if matches!(imp.kind, ImpactKind::Touchdown { leg: Leg::Two, .. })
             ) && self.spec.segments[i].shape.contacts[1] == ContactKind::Air;
             let arm = ARM_MARGIN * self.walker().params().leg_length;
-            let before = |(g, ahead): (f64, f64)| {
+            let before = |(g, ahead): (f64, f64)| -> bool {
                 if rising {
                     g < 0.0
                 } else {
                     g > 0.0 && (!swing_touchdown || ahead >= arm)
                 }
             };
-            let guard = |t: f64| {
-                self.shot(i, &xi, t, p, true, None)
-                    .map(|e| (e.guard, e.ahead))
-            };
+            let guard = |t: f64| self.shot(i, &xi, t, p, true, None).map(|e| e.guard);
             // The arriving point of a touchdown: a crossing where its impulse would pull is a
             // graze, no impact (MODEL.md 6); the scan goes on past it.
             let arriving = match &self.spec.transitions[i] {
@@ -277,48 +280,73 @@ impl ImposedWalker {
                         .any(|(r, v)| *r == RowId::Normal(pt) && *v < 0.0)
                 })
             };
-            let mut t = 0.125 * dt.min(1e-3);
-            let mut found = None;
-            let mut stop = GuidedStop::NoCrossing;
-            'scan: while t <= t_max {
-                let (mut a, mut b) = (t, None);
-                let mut armed = false;
-                while t <= t_max {
-                    match guard(t) {
-                        Ok(g) if g.0.is_finite() && before(g) => {
-                            armed = true;
-                            a = t;
-                        }
-                        Ok(g) if g.0.is_finite() && armed && (rising || g.0 <= 0.0) => {
-                            b = Some(t);
-                            break;
-                        }
-                        Ok(g) if g.0.is_finite() => a = t,
-                        Ok(_) => break 'scan,
-                        Err(_) => {
-                            stop = GuidedStop::ShotFailed;
-                            break 'scan;
-                        }
-                    }
-                    t = if t < dt { dt } else { t + dt };
+            let failed = ImposedError::Guided {
+                segment: i,
+                label: self.spec.segments[i].label,
+                reason: GuidedStop::ShotFailed,
+            };
+            // One sampled flow over `t_max` (shorter if the flow fails on the way), scanned
+            // for the first crossing in the guard's direction.
+            let mut horizon = t_max;
+            let samples = loop {
+                let n = ((horizon / dt).ceil() as usize).max(2);
+                match self.guard_samples(i, &xi, horizon, p, n) {
+                    Ok(v) => break v,
+                    Err(_) if horizon > 4.0 * dt => horizon *= 0.5,
+                    Err(_) => return Err(failed),
                 }
-                let Some(mut b) = b else { break };
-                while b - a > 1e-12 {
-                    let m = 0.5 * (a + b);
-                    match guard(m) {
-                        Ok(g) if g.0.is_finite() && (before(g) || !rising && g.0 > 0.0) => a = m,
-                        Ok(g) if g.0.is_finite() => b = m,
-                        _ => {
-                            return Err(ImposedError::Guided {
-                                segment: i,
-                                label: self.spec.segments[i].label,
-                                reason: GuidedStop::ShotFailed,
-                            })
+            };
+            let mut found = None;
+            let mut armed = false;
+            let mut k = 1;
+            while k < samples.len() {
+                let (t0, g0, a0) = samples[k - 1];
+                let (t1, g1, _) = samples[k];
+                k += 1;
+                if !(g0.is_finite() && g1.is_finite()) {
+                    break;
+                }
+                if before((g0, a0)) {
+                    armed = true;
+                }
+                let crossed = armed && if rising { g1 >= 0.0 } else { g1 <= 0.0 };
+                if !crossed {
+                    continue;
+                }
+                // Regula falsi (Illinois) on the bracket, to 1e-12 s.
+                let (mut a, mut b, mut ga, mut gb) = (t0, t1, g0, g1);
+                let mut side = 0;
+                for _ in 0..100 {
+                    if b - a <= 1e-12 {
+                        break;
+                    }
+                    let mut m = (a * gb - b * ga) / (gb - ga);
+                    if !(m > a && m < b) {
+                        m = 0.5 * (a + b);
+                    }
+                    let gm = guard(m).map_err(|_| failed.clone())?;
+                    if (gm < 0.0) == (ga < 0.0) {
+                        a = m;
+                        ga = gm;
+                        if side == -1 {
+                            gb *= 0.5;
                         }
+                        side = -1;
+                    } else {
+                        b = m;
+                        gb = gm;
+                        if side == 1 {
+                            ga *= 0.5;
+                        }
+                        side = 1;
+                    }
+                    if gm == 0.0 {
+                        a = m;
+                        b = m;
                     }
                 }
                 if grazes(b) {
-                    t = b + 0.125 * dt.min(1e-3);
+                    armed = false;
                     continue;
                 }
                 found = Some(b);
@@ -328,21 +356,22 @@ impl ImposedWalker {
                 return Err(ImposedError::Guided {
                     segment: i,
                     label: self.spec.segments[i].label,
-                    reason: stop,
+                    reason: GuidedStop::NoCrossing,
                 });
             };
             orbit.t[i] = b;
             let end = self.shot(i, &xi, b, p, true, None)?;
             self.coords(&end.next, &mut next);
-            if i + 1 < segs {
-                self.plan[i + 1] = end.next.hybrid.ankle;
-                orbit.x[i + 1] = next.clone();
+            if k + 1 < segs {
+                let j = (i + 1) % segs;
+                self.plan[j] = end.next.hybrid.ankle;
+                orbit.x[j] = next.clone();
             }
         }
         let n = 2 * self.walker().dof();
         let gap = next[..n]
             .iter()
-            .zip(&orbit.x[0][..n])
+            .zip(&orbit.x[first][..n])
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
         Ok((orbit, gap))

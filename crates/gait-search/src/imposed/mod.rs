@@ -130,12 +130,14 @@ mod best;
 mod continuation;
 mod guess;
 mod margin;
+mod survey;
 pub use best::{best_margin, BestMargin, BestMarginError, BestMarginOptions};
 pub use continuation::{
     continue_margin, MarginBranch, MarginBranchEnd, MarginContinuationError,
     MarginContinuationSpec, MarginPoint,
 };
 pub use margin::{MarginEntry, MarginOptions, Margins, Quantity};
+pub use survey::{survey, Survey, SurveyOptions};
 
 /// A segment's phase system with only the guards a shot acts on (the ankle's switch to mode
 /// 2): the free engine's other events would restart the integrator at points that move with
@@ -200,8 +202,6 @@ struct ShotEnd {
     next: FullState,
     /// The swing (leading) ankle's x at the end of the flow, before the transition, m.
     lead_x: f64,
-    /// How far the swing ankle is ahead of the stance ankle there, m.
-    ahead: f64,
 }
 
 /// What a traced shot records for the admissibility margins.
@@ -412,6 +412,35 @@ impl ImposedWalker {
         Ok(())
     }
 
+    /// Segment `i`'s flow from `x` over `t` with free torques `p`, sampled at `t k / n`,
+    /// `k = 0..=n`: the time, the transition's guard ([`transition_guard`]) and how far the
+    /// swing ankle is ahead of the stance ankle, m.
+    fn guard_samples(
+        &self,
+        i: usize,
+        x: &[f64],
+        t: f64,
+        p: &[f64],
+        n: usize,
+    ) -> Result<Vec<(f64, f64, f64)>, ImposedError> {
+        let mut tr = Trace::default();
+        self.shot(i, x, t, p, true, Some((&mut tr, n)))?;
+        let simc = self.sim_at(p)?;
+        let w = simc.walker();
+        let schedule = self.schedule(p);
+        let popts = simc.phase_options();
+        let mut out = Vec::with_capacity(tr.samples.len());
+        for (t, st) in &tr.samples {
+            let hip = hip_torque(w, &schedule, &st.hybrid);
+            let mut sys = PhaseSystem::new(w, &st.hybrid, hip, &popts)?;
+            let g = transition_guard(w, &self.spec.transitions[i], st, &mut sys)?;
+            let ahead = w.position(Point::Ankle(Leg::Two), &st.q)?[0]
+                - w.position(Point::Ankle(Leg::One), &st.q)?[0];
+            out.push((*t, g, ahead));
+        }
+        Ok(out)
+    }
+
     /// Shoot segment `i` from `x` for `t` with free torques `p`; with `start`, what the step's
     /// start lets go is let go after the foot-strike (as the next segment starts).
     fn shot(
@@ -491,39 +520,10 @@ impl ImposedWalker {
             tr.samples.push((t, at));
         }
         let lead_x = w.position(Point::Ankle(Leg::Two), &s.q)?[0];
-        let ahead = lead_x - w.position(Point::Ankle(Leg::One), &s.q)?[0];
         // The guard of the transition, scaled.
-        let prm = w.params();
-        let mg = prm.total_mass * prm.gravity;
-        let l = prm.leg_length;
         let transition = &self.spec.transitions[i];
         let mut sys = sys.sys;
-        let force =
-            |row: RowId, scale: f64, sys: &mut PhaseSystem<'_>| -> Result<f64, ModelError> {
-                let y: Vec<f64> = s.q.iter().chain(&s.qd).copied().collect();
-                sys.solve_at(&y)?;
-                let r = sys
-                    .constraints()
-                    .row_of(row)
-                    .ok_or(ModelError::SingularConstraints {
-                        row: row.to_string(),
-                        value: 0.0,
-                    })?;
-                Ok(sys.multipliers()[r] / scale)
-            };
-        let guard = match transition {
-            Transition::Release(set) => match set[0] {
-                Released::Point(leg, pt) => force(RowId::Normal(pt.point(leg)), mg, &mut sys)?,
-                Released::Knee => force(RowId::KneeLock, mg * l, &mut sys)?,
-            },
-            Transition::Impact(imp) => match imp.kind {
-                ImpactKind::KneeLock => {
-                    let c = w.coords();
-                    s.q[c.theta2s.unwrap_or(c.theta2)] - s.q[c.theta2]
-                }
-                ImpactKind::Touchdown { leg, point } => w.position(point.point(leg), &s.q)?[1] / l,
-            },
-        };
+        let guard = transition_guard(w, transition, &s, &mut sys)?;
         // The transition.
         match transition {
             Transition::Release(set) => {
@@ -623,7 +623,6 @@ impl ImposedWalker {
             guard,
             next: s,
             lead_x,
-            ahead,
         })
     }
 
@@ -639,6 +638,17 @@ impl ImposedWalker {
             }
         }
         Ok(())
+    }
+
+    /// The start state of segment `i` of `orbit` (its shape's contacts, projected onto them).
+    pub fn segment_start(&self, orbit: &Orbit, i: usize) -> Result<FullState, ImposedError> {
+        let w = self.walker();
+        let x = orbit.x.get(i).ok_or(ImposedError::Guess {
+            reason: "no such segment",
+        })?;
+        let mut s = self.state(w, i, x)?;
+        Self::project(w, &mut s, &mut Workspace::new())?;
+        Ok(s)
     }
 
     /// The state at the section (just after the foot-strike and the swap, before anything the
@@ -756,4 +766,44 @@ pub fn solve_imposed(
         Some(s) => Ok(s),
         None => shooting::solve(&*model, &orbit, opts),
     }
+}
+
+/// The guard of `transition` at `s` (the end of its segment's flow, `sys` the segment's
+/// phase system at that instant), scaled: a released point's normal force over `M g`, the
+/// knee stop's multiplier over `M g l` (the negative of its reaction), the knee angle
+/// `theta2s - theta2` for the knee lock, the arriving point's height over `l`.
+fn transition_guard(
+    w: &Walker,
+    transition: &Transition,
+    s: &FullState,
+    sys: &mut PhaseSystem<'_>,
+) -> Result<f64, ModelError> {
+    let prm = w.params();
+    let mg = prm.total_mass * prm.gravity;
+    let l = prm.leg_length;
+    let mut force = |row: RowId, scale: f64| -> Result<f64, ModelError> {
+        let y: Vec<f64> = s.q.iter().chain(&s.qd).copied().collect();
+        sys.solve_at(&y)?;
+        let r = sys
+            .constraints()
+            .row_of(row)
+            .ok_or(ModelError::SingularConstraints {
+                row: row.to_string(),
+                value: 0.0,
+            })?;
+        Ok(sys.multipliers()[r] / scale)
+    };
+    Ok(match transition {
+        Transition::Release(set) => match set[0] {
+            Released::Point(leg, pt) => force(RowId::Normal(pt.point(leg)), mg)?,
+            Released::Knee => force(RowId::KneeLock, mg * l)?,
+        },
+        Transition::Impact(imp) => match imp.kind {
+            ImpactKind::KneeLock => {
+                let c = w.coords();
+                s.q[c.theta2s.unwrap_or(c.theta2)] - s.q[c.theta2]
+            }
+            ImpactKind::Touchdown { leg, point } => w.position(point.point(leg), &s.q)?[1] / l,
+        },
+    })
 }

@@ -1,0 +1,297 @@
+//! `biped survey`: the paper's five phase sequences, each at its stiffness, over total masses
+//! and impact-model variants (issue 13, item 3). Each cell imposes the gait's sequence on its
+//! preset's walker with the mass and the variant set, surveys it
+//! ([`gait_search::imposed::survey`]: guided flows, the sequence solver, the margin search
+//! over the hip torques of the sequence's labels) and reports the best margin found and its
+//! binding constraint; where the margin is positive, the free engine's check at the orbit
+//! (its sequence, stability, velocity, step length, specific resistance).
+//!
+//! A cell with no orbit, or a negative best margin, says what was searched, never more: a
+//! negative margin is a numerical certificate within that search, not a proof.
+
+use clap::{Args, ValueEnum};
+use contact_phases::impact::release_unilateral;
+use contact_phases::record::sequence_text;
+use contact_phases::sequence::{Released, SequenceSpec};
+use contact_phases::{ArrivalAnkle, FullState, ImpulseRule, Simulator, Unilateral, WalkerConfig};
+use gait_search::imposed::{survey, ImposedWalker, SurveyOptions};
+use rayon::prelude::*;
+use serde_json::{json, Value};
+
+use crate::gait_cmd::free_engine_check;
+use crate::walker_args::{set_threads, user};
+use crate::{check, wln, UserError};
+
+/// An impact-model variant of MODEL.md 6b.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Variant {
+    /// MODEL.md's defaults: rigid arriving ankle, every contact checked by the impulse.
+    Paper,
+    /// The impulse checks the new contact only (6b variant 6).
+    NewContact,
+    /// A spring arriving ankle (6b variant 1).
+    SpringAnkle,
+    /// Both.
+    NewContactSpringAnkle,
+}
+
+impl Variant {
+    fn name(self) -> &'static str {
+        match self {
+            Variant::Paper => "paper",
+            Variant::NewContact => "new-contact",
+            Variant::SpringAnkle => "spring-ankle",
+            Variant::NewContactSpringAnkle => "new-contact-spring-ankle",
+        }
+    }
+    fn apply(self, cfg: &mut WalkerConfig) {
+        let (rule, ankle) = match self {
+            Variant::Paper => (ImpulseRule::All, ArrivalAnkle::Rigid),
+            Variant::NewContact => (ImpulseRule::NewContact, ArrivalAnkle::Rigid),
+            Variant::SpringAnkle => (ImpulseRule::All, ArrivalAnkle::Spring),
+            Variant::NewContactSpringAnkle => (ImpulseRule::NewContact, ArrivalAnkle::Spring),
+        };
+        cfg.sim.impulse_rule = rule;
+        cfg.sim.arrival_ankle = ankle;
+    }
+}
+
+#[derive(Args, Debug)]
+pub struct SurveyArgs {
+    /// The paper's gaits to survey, 1..5.
+    #[arg(long, value_delimiter = ',', default_value = "1,2,3,4,5", value_parser = clap::value_parser!(u8).range(1..=5))]
+    gaits: Vec<u8>,
+    /// Total masses, kg (each > 0).
+    #[arg(long, value_delimiter = ',', default_value = "4,7,10", value_parser = check::positive)]
+    mass: Vec<f64>,
+    /// Impact-model variants (MODEL.md 6b).
+    #[arg(long, value_delimiter = ',', default_value = "paper,new-contact")]
+    variants: Vec<Variant>,
+    /// Guided flows per cell.
+    #[arg(long, default_value = "24", value_parser = check::count)]
+    flows: usize,
+    /// Flows (smallest periodicity gap first) handed to the solver per cell.
+    #[arg(long, default_value = "4", value_parser = check::count)]
+    candidates: usize,
+    /// Orbit solves the margin search may spend per cell.
+    #[arg(long, default_value = "30", value_parser = check::count)]
+    budget: usize,
+    /// Seed of the perturbations.
+    #[arg(long, default_value = "1")]
+    seed: u64,
+    /// Integrator tolerance (rtol = atol), 1e-14 ..= 1e-2.
+    #[arg(long, default_value = "1e-11", value_parser = check::integrator_tol)]
+    rtol: f64,
+    /// Worker threads (default: all cores). Results do not depend on it.
+    #[arg(long, value_parser = check::threads)]
+    threads: Option<usize>,
+    /// Print one JSON array.
+    #[arg(long)]
+    json: bool,
+}
+
+/// The paper's gait `g`: its sequence, the preset it is imposed on, and the lead-in sequence
+/// whose foot-strike state starts a sequence that begins with the trailing foot on the ground.
+fn gait_def(g: u8) -> (&'static str, &'static str, Option<&'static str>) {
+    match g {
+        1 => ("A B C D F H K", "gait1", Some("B C D F H K")),
+        2 => ("A B C D F H I L", "gait2", Some("B C D F H I L")),
+        3 => ("B C D F H I J M", "gait3", None),
+        4 => ("A B C D E G I L", "gait4", Some("B C D E G I L")),
+        _ => ("B C D E G I J M", "gait5", None),
+    }
+}
+
+fn unilateral(r: Released) -> Unilateral {
+    match r {
+        Released::Point(leg, pt) => Unilateral::Contact(leg, pt),
+        Released::Knee => Unilateral::Knee,
+    }
+}
+
+/// Where the free engine's step from `start` first enters the shape (contacts and knee) of
+/// one of `spec`'s segments, the earliest of them in `spec`: that state and the segment.
+fn free_step_start(
+    sim: &Simulator,
+    start: &FullState,
+    spec: &SequenceSpec,
+) -> Option<(FullState, usize)> {
+    let (rec, _) = sim.step(start).ok()?;
+    let text = sequence_text(&rec.phases);
+    let fspec = SequenceSpec::parse(&text, sim.walker()).ok()?;
+    let mut fm = ImposedWalker::new(sim.clone(), fspec.clone(), vec![]);
+    let orbit = fm.guess_from_step(start).ok()?;
+    let (j, i) = (0..spec.segments.len()).find_map(|j| {
+        let want = spec.segments[j].shape;
+        fspec
+            .segments
+            .iter()
+            .position(|s| s.shape == want)
+            .map(|i| (j, i))
+    })?;
+    Some((fm.segment_start(&orbit, i).ok()?, j))
+}
+
+/// One cell of the survey, as JSON.
+fn cell(g: u8, variant: Variant, mass: f64, args: &SurveyArgs) -> Result<Value, UserError> {
+    let (seq, preset, lead) = gait_def(g);
+    let mut cfg = WalkerConfig::preset(preset).map_err(user)?;
+    let m0 = cfg.walker.total_mass;
+    gait_search::params::set(&mut cfg, "walker.total_mass", mass).map_err(user)?;
+    variant.apply(&mut cfg);
+    cfg.sim.rtol = args.rtol;
+    cfg.sim.atol = args.rtol;
+    let sim = Simulator::new(cfg.clone()).map_err(user)?;
+    let spec = SequenceSpec::parse(seq, sim.walker()).map_err(user)?;
+    let lead_spec = match lead {
+        Some(t) => Some(SequenceSpec::parse(t, sim.walker()).map_err(user)?),
+        None => None,
+    };
+    let mut labels: Vec<_> = spec
+        .segments
+        .iter()
+        .filter_map(|s| s.label.paper())
+        .collect();
+    labels.sort();
+    labels.dedup();
+    // The preset's torques, scaled with the mass (torques scale with M g l).
+    let p0: Vec<f64> = labels
+        .iter()
+        .map(|l| cfg.hip_torque.torque(Some(l.letter())) * mass / m0)
+        .collect();
+    // The start: where the free engine's step from the preset's start first has the
+    // contacts of the first segment (of the lead-in, if any); else the preset's start.
+    let first = lead_spec.as_ref().unwrap_or(&spec);
+    let mut start = sim.start_state().map_err(user)?;
+    let mut from = 0;
+    if let Some((s, j)) = free_step_start(&sim, &start, first) {
+        start = s;
+        from = j;
+    } else {
+        for r in &first.start_released {
+            release_unilateral(sim.walker(), &mut start, unilateral(*r));
+        }
+    }
+    let mut model = ImposedWalker::new(sim, spec.clone(), labels.clone());
+    let mut opts = SurveyOptions::default_for(labels.len(), mass);
+    opts.flows = args.flows;
+    opts.candidates = args.candidates;
+    opts.seed = args.seed;
+    opts.best.budget = args.budget;
+    let s = survey(&mut model, &start, from, lead_spec.as_ref(), &p0, &opts);
+    let mut v = json!({
+        "gait": g, "sequence": spec.text(), "variant": variant.name(), "mass": mass,
+        "k_a": cfg.walker.ankle.k_a, "k_b": cfg.walker.ankle.k_b,
+        "flows": s.flows, "followed": s.followed, "best_gap": s.best_gap,
+        "solves": s.solves, "orbit": s.orbit.is_some(), "last_stop": s.last_stop,
+    });
+    let Some((orbit, m)) = &s.orbit else {
+        return Ok(v);
+    };
+    v["start_margin"] = json!(m.margin);
+    v["start_binding"] = json!(m.binding.to_string());
+    let (orbit, margins) = match &s.best {
+        Some(b) => (&b.orbit, &b.margins),
+        None => (orbit, m),
+    };
+    v["margin"] = json!(margins.margin);
+    v["binding"] = json!(margins.binding.to_string());
+    v["torques"] = Value::Object(
+        labels
+            .iter()
+            .zip(&orbit.p)
+            .map(|(l, x)| (l.letter().to_string(), json!(x)))
+            .collect(),
+    );
+    let step_length = model.step_length(orbit).map_err(user)?;
+    v["step_length"] = json!(step_length);
+    v["step_time"] = json!(orbit.period());
+    v["velocity"] = json!(step_length / orbit.period());
+    if margins.margin > 0.0 {
+        let mut gait_cfg = cfg.clone();
+        for (l, x) in labels.iter().zip(&orbit.p) {
+            let path = format!("hip_torque.{}", l.letter().to_ascii_lowercase());
+            gait_search::params::set(&mut gait_cfg, &path, *x).map_err(user)?;
+        }
+        let section = model.section_state(orbit).map_err(user)?;
+        let fc = free_engine_check(&gait_cfg, &section, args.rtol)?;
+        if let Some((seq, diff, sr)) = fc.step {
+            v["free_sequence"] = json!(seq);
+            v["free_return"] = json!(diff);
+            v["specific_resistance"] = json!(sr);
+        }
+        if let Some((ms, stable)) = fc.multipliers {
+            let rho = ms.iter().map(|(a, b)| a.hypot(*b)).fold(0.0, f64::max);
+            v["largest_multiplier"] = json!(rho);
+            v["stable"] = json!(stable);
+        }
+    }
+    Ok(v)
+}
+
+/// `biped survey`.
+pub fn survey_cmd(args: &SurveyArgs) -> Result<String, UserError> {
+    set_threads(args.threads)?;
+    let mut cells = Vec::new();
+    for &g in &args.gaits {
+        for &variant in &args.variants {
+            for &m in &args.mass {
+                cells.push((g, variant, m));
+            }
+        }
+    }
+    let rows: Vec<Result<Value, UserError>> = cells
+        .par_iter()
+        .map(|&(g, variant, m)| cell(g, variant, m, args))
+        .collect();
+    let rows: Vec<Value> = rows.into_iter().collect::<Result<_, _>>()?;
+    if args.json {
+        return Ok(format!("{}\n", Value::Array(rows)));
+    }
+    let mut out = String::new();
+    wln!(
+        out,
+        "| gait | variant | M kg | K_a, K_b | flows followed | best gap | best margin | binding | stable (rho) | v l/s | step l | SR |"
+    );
+    wln!(out, "|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for r in &rows {
+        let f = |k: &str, p: usize| {
+            r[k].as_f64()
+                .map_or("-".to_string(), |x| format!("{x:.p$}"))
+        };
+        let stable = match (r["stable"].as_bool(), r["largest_multiplier"].as_f64()) {
+            (Some(s), Some(rho)) => format!("{} ({rho:.3})", if s { "yes" } else { "no" }),
+            _ => "-".into(),
+        };
+        let binding = if r["orbit"].as_bool() == Some(true) {
+            r["binding"].as_str().unwrap_or("-").to_string()
+        } else {
+            format!(
+                "no orbit ({} solves{})",
+                r["solves"],
+                r["last_stop"]
+                    .as_str()
+                    .map_or(String::new(), |s| format!(", last {s}"))
+            )
+        };
+        wln!(
+            out,
+            "| {} | {} | {} | {}, {} | {}/{} | {} | {} | {} | {} | {} | {} | {} |",
+            r["gait"],
+            r["variant"].as_str().unwrap_or(""),
+            r["mass"],
+            r["k_a"],
+            r["k_b"],
+            r["followed"],
+            r["flows"],
+            f("best_gap", 3),
+            f("margin", 4),
+            binding,
+            stable,
+            f("velocity", 3),
+            f("step_length", 3),
+            f("specific_resistance", 4),
+        );
+    }
+    Ok(out)
+}
