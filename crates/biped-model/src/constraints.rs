@@ -448,30 +448,7 @@ impl Walker {
 
     /// `Y = L^-1 Phi^T` and `S = Y^T Y`, then the Cholesky factor of `S` (in place).
     fn factor_schur(&self, set: &ConstraintSet, ws: &mut Workspace) -> Result<(), ModelError> {
-        let (n, m) = (ws.n, ws.m);
-        for r in 0..m {
-            let row = ws.phi[r];
-            ws.y[r] = row;
-            forward(&ws.l, n, &mut ws.y[r]);
-        }
-        let mut smax: f64 = 0.0;
-        for a in 0..m {
-            for b in 0..=a {
-                let mut s = 0.0;
-                for k in 0..n {
-                    s += ws.y[a][k] * ws.y[b][k];
-                }
-                ws.s[a][b] = s;
-                ws.s[b][a] = s;
-            }
-            smax = smax.max(ws.s[a][a]);
-        }
-        cholesky_rel(&mut ws.s, m, 1e-13 * smax).map_err(|(pivot, value)| {
-            ModelError::SingularConstraints {
-                row: set.row_names().get(pivot).cloned().unwrap_or_default(),
-                value,
-            }
-        })
+        schur(ws.n, set, ws)
     }
 
     /// The KKT solve of eq. (11) in place: accelerations into [`Workspace::solution`] and the
@@ -489,23 +466,53 @@ impl Walker {
         self.check_len("qdot", qd)?;
         let pose = Pose::new(q);
         self.constraints_pose(set, &pose, qd, ws)?;
-        let n = self.dof();
-        self.assemble_pose(&pose, qd, torques, &mut ws.mbuf[..n * n], &mut ws.f[..n]);
-        self.factor_mass_buffer(ws)?;
-        self.factor_schur(set, ws)?;
-        let m = ws.m;
+        // A constant dimension for each topology's: the loops of the kernel unroll.
+        match self.dof() {
+            4 => self.kkt_kernel(4, &pose, qd, torques, set, stab, ws),
+            5 => self.kkt_kernel(5, &pose, qd, torques, set, stab, ws),
+            6 => self.kkt_kernel(6, &pose, qd, torques, set, stab, ws),
+            7 => self.kkt_kernel(7, &pose, qd, torques, set, stab, ws),
+            8 => self.kkt_kernel(8, &pose, qd, torques, set, stab, ws),
+            n => self.kkt_kernel(n, &pose, qd, torques, set, stab, ws),
+        }
+    }
+
+    /// The body of [`Walker::kkt_solve_into`] (eq. 11) for `n == self.dof()`, after the
+    /// constraint rows are in `ws`: `M_q = L L^T` (lower triangle only), the Schur complement
+    /// `S = Y^T Y`, `S F_f = -gamma - Y^T L^-1 F_q`, `q'' = L^-T (L^-1 F_q + Y F_f)`, one step of
+    /// refinement. Inlined with a constant `n`.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn kkt_kernel(
+        &self,
+        n: usize,
+        pose: &Pose,
+        qd: &[f64],
+        torques: &JointTorques,
+        set: &ConstraintSet,
+        stab: Stabilization,
+        ws: &mut Workspace,
+    ) -> Result<(), ModelError> {
+        let n = n.min(MAX_DOF).min(qd.len());
+        let qd = &qd[..n];
+        self.assemble_lower(n, pose, qd, torques, &mut ws.l, &mut ws.f);
+        cholesky(&mut ws.l, n)
+            .map_err(|(pivot, value)| ModelError::SingularMassMatrix { pivot, value })?;
+        schur(n, set, ws)?;
+        let m = ws.m.min(MAX_ROWS);
         // w = L^-1 F
         ws.w = ws.f;
         forward(&ws.l, n, &mut ws.w);
         // S lambda = -gamma - stab - Y^T w   (Phi M^-1 F = Y^T w, row by row)
         for r in 0..m {
+            let (phi, y) = (&ws.phi[r], &ws.y[r]);
             let mut phiqd = 0.0;
             for k in 0..n {
-                phiqd += ws.phi[r][k] * qd[k];
+                phiqd += phi[k] * qd[k];
             }
             let mut yw = 0.0;
             for k in 0..n {
-                yw += ws.y[r][k] * ws.w[k];
+                yw += y[k] * ws.w[k];
             }
             ws.lambda[r] =
                 -ws.gamma[r] - 2.0 * stab.alpha * phiqd - stab.beta * stab.beta * ws.xi[r] - yw;
@@ -523,18 +530,19 @@ impl Walker {
         // One step of iterative refinement on the constraint rows (S can be ill-conditioned:
         // a flat foot's inertia about its ankle is ~1e-4 of the hip's).
         for r in 0..m {
+            let phi = &ws.phi[r];
             let mut phiqd = 0.0;
             let mut phiqdd = 0.0;
             for k in 0..n {
-                phiqd += ws.phi[r][k] * qd[k];
-                phiqdd += ws.phi[r][k] * ws.out[k];
+                phiqd += phi[k] * qd[k];
+                phiqdd += phi[k] * ws.out[k];
             }
             ws.defect[r] = -(phiqdd
                 + ws.gamma[r]
                 + 2.0 * stab.alpha * phiqd
                 + stab.beta * stab.beta * ws.xi[r]);
         }
-        refine(ws);
+        refine_kernel(n, m, ws);
         finite_check(&ws.out[..n], "accelerations")?;
         finite_check(&ws.lambda[..m], "constraint forces")
     }
@@ -711,7 +719,13 @@ impl Walker {
 /// Iterative refinement: with the constraint-row defect `d` in `ws.defect[..m]`, solve
 /// `S dl = d`, then `lambda += dl` and `out += M^-1 Phi^T dl = L^-T Y dl`.
 fn refine(ws: &mut Workspace) {
-    let (n, m) = (ws.n, ws.m);
+    refine_kernel(ws.n, ws.m, ws);
+}
+
+/// [`refine`] for the dimension `n` and `m` rows (inlined with a constant `n`).
+#[inline(always)]
+fn refine_kernel(n: usize, m: usize, ws: &mut Workspace) {
+    let (n, m) = (n.min(MAX_DOF), m.min(MAX_ROWS));
     let mut dl = [0.0; MAX_ROWS];
     dl[..m].copy_from_slice(&ws.defect[..m]);
     chol_solve(&ws.s, m, &mut dl);
@@ -730,6 +744,37 @@ fn refine(ws: &mut Workspace) {
     }
 }
 
+/// `Y = L^-1 Phi^T` (by rows of `Phi`) and `S = Y^T Y` (lower triangle, the only one read),
+/// then the Cholesky factor of `S` in place, for the dimension `n` (inlined with a constant
+/// `n` by the KKT solve). Fails on dependent rows, named by `set`.
+#[inline(always)]
+fn schur(n: usize, set: &ConstraintSet, ws: &mut Workspace) -> Result<(), ModelError> {
+    let (n, m) = (n.min(MAX_DOF), ws.m.min(MAX_ROWS));
+    for r in 0..m {
+        ws.y[r] = ws.phi[r];
+        forward(&ws.l, n, &mut ws.y[r]);
+    }
+    let mut smax: f64 = 0.0;
+    for a in 0..m {
+        let ya = &ws.y[a];
+        for b in 0..=a {
+            let yb = &ws.y[b];
+            let mut s = 0.0;
+            for k in 0..n {
+                s += ya[k] * yb[k];
+            }
+            ws.s[a][b] = s;
+        }
+        smax = smax.max(ws.s[a][a]);
+    }
+    cholesky_rel(&mut ws.s, m, 1e-13 * smax).map_err(|(pivot, value)| {
+        ModelError::SingularConstraints {
+            row: set.row_names().get(pivot).cloned().unwrap_or_default(),
+            value,
+        }
+    })
+}
+
 fn named(set: &ConstraintSet, values: &[f64]) -> Vec<(String, f64)> {
     set.row_names()
         .iter()
@@ -746,17 +791,20 @@ fn finite_check(v: &[f64], what: &'static str) -> Result<(), ModelError> {
     }
 }
 
-/// In-place Cholesky `A = L L^T` of the leading n x n block (lower triangle written).
-/// Fails with `(pivot, value)` at a pivot that is not positive and finite.
-fn cholesky<const N: usize>(a: &mut [[f64; N]], n: usize) -> Result<(), (usize, f64)> {
+/// In-place Cholesky `A = L L^T` of the leading n x n block (lower triangle read and
+/// written). Fails with `(pivot, value)` at a pivot that is not positive and finite.
+#[inline(always)]
+fn cholesky<const N: usize>(a: &mut [[f64; N]; N], n: usize) -> Result<(), (usize, f64)> {
     cholesky_rel(a, n, 0.0)
 }
 
+#[inline(always)]
 fn cholesky_rel<const N: usize>(
-    a: &mut [[f64; N]],
+    a: &mut [[f64; N]; N],
     n: usize,
     min_pivot: f64,
 ) -> Result<(), (usize, f64)> {
+    let n = n.min(N);
     for j in 0..n {
         let mut d = a[j][j];
         for k in 0..j {
@@ -767,19 +815,23 @@ fn cholesky_rel<const N: usize>(
         }
         let d = d.sqrt();
         a[j][j] = d;
-        for i in j + 1..n {
-            let mut s = a[i][j];
+        let (top, bottom) = a.split_at_mut(j + 1);
+        let aj = &top[j];
+        for ai in bottom.iter_mut().take(n - j - 1) {
+            let mut s = ai[j];
             for k in 0..j {
-                s -= a[i][k] * a[j][k];
+                s -= ai[k] * aj[k];
             }
-            a[i][j] = s / d;
+            ai[j] = s / d;
         }
     }
     Ok(())
 }
 
 /// Solve `L x = b` in place (forward substitution).
-fn forward<const N: usize>(l: &[[f64; N]], n: usize, b: &mut [f64]) {
+#[inline(always)]
+fn forward<const N: usize>(l: &[[f64; N]; N], n: usize, b: &mut [f64; N]) {
+    let n = n.min(N);
     for i in 0..n {
         let mut s = b[i];
         for k in 0..i {
@@ -790,7 +842,9 @@ fn forward<const N: usize>(l: &[[f64; N]], n: usize, b: &mut [f64]) {
 }
 
 /// Solve `L^T x = b` in place (backward substitution).
-fn backward<const N: usize>(l: &[[f64; N]], n: usize, b: &mut [f64]) {
+#[inline(always)]
+fn backward<const N: usize>(l: &[[f64; N]; N], n: usize, b: &mut [f64; N]) {
+    let n = n.min(N);
     for i in (0..n).rev() {
         let mut s = b[i];
         for k in i + 1..n {
@@ -800,7 +854,8 @@ fn backward<const N: usize>(l: &[[f64; N]], n: usize, b: &mut [f64]) {
     }
 }
 
-fn chol_solve<const N: usize>(l: &[[f64; N]], n: usize, b: &mut [f64]) {
+#[inline(always)]
+fn chol_solve<const N: usize>(l: &[[f64; N]; N], n: usize, b: &mut [f64; N]) {
     forward(l, n, b);
     backward(l, n, b);
 }

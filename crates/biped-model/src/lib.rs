@@ -67,5 +67,5 @@ pub use params::{
     PRESETS,
 };
 pub use walker::{
-    Coordinates, JointTorques, Leg, Point, PointJacobian, PointMass, Walker, MAX_DOF,
+    Coordinates, JointTorques, Leg, Point, PointJacobian, PointMass, Pose, Walker, MAX_DOF,
 };

@@ -268,17 +268,19 @@ impl Chain {
 }
 
 /// A configuration with the sines and cosines of its angles computed once, shared by every
-/// point of one evaluation (the hot path of the KKT solve).
+/// point of one evaluation (the hot path of the KKT solve; the guards of a phase, which ask
+/// for several points at one `q`, through [`Walker::position_at`]).
 #[derive(Debug, Clone, Copy)]
-pub(crate) struct Pose {
+pub struct Pose {
     pub(crate) q: [f64; MAX_DOF],
     sin: [f64; MAX_DOF],
     cos: [f64; MAX_DOF],
 }
 
 impl Pose {
-    /// `q` must have the walker's length (checked by the callers).
-    pub(crate) fn new(q: &[f64]) -> Pose {
+    /// The pose of `q`, which should have the walker's length (entries past [`MAX_DOF`] are
+    /// ignored, missing ones count as 0).
+    pub fn new(q: &[f64]) -> Pose {
         let mut p = Pose {
             q: [0.0; MAX_DOF],
             sin: [0.0; MAX_DOF],
@@ -489,6 +491,13 @@ impl Walker {
         Ok(position_of(self.chain(p)?, &Pose::new(q)))
     }
 
+    /// Position of a point at a [`Pose`] built from a `q` of the walker's length, m: the
+    /// same value as [`Walker::position`] at that `q`, with the sines and cosines of `q`
+    /// computed once for every point asked for.
+    pub fn position_at(&self, p: Point, pose: &Pose) -> Result<[f64; 2], ModelError> {
+        Ok(position_of(self.chain(p)?, pose))
+    }
+
     /// Velocity of a point, m/s: `T_p qdot`.
     pub fn velocity(&self, p: Point, q: &[f64], qd: &[f64]) -> Result<[f64; 2], ModelError> {
         self.check_len("q", q)?;
@@ -586,34 +595,46 @@ impl Walker {
         Ok(())
     }
 
-    /// `M_q` (eq. 8) and `F_q` (eq. 9) in one pass over the point masses (each Jacobian
-    /// computed once): the assembly of the KKT solve.
-    pub(crate) fn assemble_pose(
+    /// The lower triangle of `M_q` (eq. 8, `i >= j`; the upper is left alone) into `l` and
+    /// `F_q` (eq. 9) into `f`, for `n == self.dof()`, in one pass over the point masses (each
+    /// Jacobian computed once): the assembly of the KKT solve of eq. (11), which needs only the
+    /// lower triangle (its Cholesky factor is written over it). Each mass adds
+    /// `(m T_i) . T_j` to entry `(i, j)`, masses in order, then columns in order; inlined with a
+    /// constant `n` by the KKT solve.
+    #[inline(always)]
+    pub(crate) fn assemble_lower(
         &self,
+        n: usize,
         pose: &Pose,
         qd: &[f64],
         torques: &JointTorques,
-        m_out: &mut [f64],
-        f_out: &mut [f64],
+        l: &mut [[f64; MAX_DOF]; MAX_DOF],
+        f: &mut [f64; MAX_DOF],
     ) {
-        let n = self.coords.n;
-        m_out.iter_mut().for_each(|v| *v = 0.0);
-        f_out.iter_mut().for_each(|v| *v = 0.0);
+        let n = n.min(MAX_DOF);
+        for row in l.iter_mut().take(n) {
+            row[..n].iter_mut().for_each(|v| *v = 0.0);
+        }
+        f[..n].iter_mut().for_each(|v| *v = 0.0);
         let g = self.gravity;
         for (chain, m) in &self.mass_chains {
             let jac = jacobian_of(chain, pose);
             let conv = convective_of(chain, pose, qd);
-            let f = [m * (g[0] - conv[0]), m * (g[1] - conv[1])];
+            let fm = [m * (g[0] - conv[0]), m * (g[1] - conv[1])];
             let cols = jac.columns();
             for &(i, a) in cols {
-                f_out[i] += a[0] * f[0] + a[1] * f[1];
+                let i = i.min(MAX_DOF - 1);
+                f[i] += a[0] * fm[0] + a[1] * fm[1];
                 let ma = [m * a[0], m * a[1]];
+                let li = &mut l[i];
                 for &(j, b) in cols {
-                    m_out[i * n + j] += ma[0] * b[0] + ma[1] * b[1];
+                    if j <= i {
+                        li[j] += ma[0] * b[0] + ma[1] * b[1];
+                    }
                 }
             }
         }
-        self.add_joint_torques(pose, qd, torques, f_out);
+        self.add_joint_torques(pose, qd, torques, &mut f[..n]);
     }
 
     fn add_joint_torques(&self, pose: &Pose, qd: &[f64], torques: &JointTorques, out: &mut [f64]) {
@@ -645,10 +666,15 @@ impl Walker {
     pub fn kinetic_energy(&self, q: &[f64], qd: &[f64]) -> Result<f64, ModelError> {
         self.check_len("q", q)?;
         self.check_len("qdot", qd)?;
+        self.kinetic_energy_at(&Pose::new(q), qd)
+    }
+
+    /// [`Walker::kinetic_energy`] at a [`Pose`] built from a `q` of the walker's length.
+    pub fn kinetic_energy_at(&self, pose: &Pose, qd: &[f64]) -> Result<f64, ModelError> {
+        self.check_len("qdot", qd)?;
         let mut e = 0.0;
-        let pose = Pose::new(q);
         for pm in &self.masses {
-            let v = velocity_of(self.chain(pm.point)?, &pose, qd);
+            let v = velocity_of(self.chain(pm.point)?, pose, qd);
             e += 0.5 * pm.mass * (v[0] * v[0] + v[1] * v[1]);
         }
         Ok(e)
