@@ -23,8 +23,8 @@
 //! (`unsampled`); the position-level ones also at interior samples.
 
 use biped_model::{
-    ConstraintSet, FeetKind, JointTorques, Leg, ModelError, Point, RowId, Stabilization, Walker,
-    Workspace,
+    ConstraintSet, FeetKind, JointTorques, Leg, ModelError, Point, Pose, RowId, Stabilization,
+    Walker, Workspace,
 };
 use integrators::{Direction, Guard, System};
 
@@ -120,6 +120,8 @@ pub struct PhaseSystem<'a> {
     /// The `(q, qdot)` of the last successful KKT solve held in `ws` (the integrator's FSAL
     /// stage is the accepted step's end, where the guards are evaluated next: one solve saved).
     solved_at: Vec<f64>,
+    /// The joint torques of that solve (the right-hand side's work integrals use them too).
+    torques: JointTorques,
     error: Option<ModelError>,
     stop_energy: f64,
     fall: f64,
@@ -257,6 +259,7 @@ impl<'a> PhaseSystem<'a> {
             kinds,
             needs_forces,
             solved_at: Vec::with_capacity(2 * w.dof()),
+            torques: JointTorques::default(),
             error: None,
             stop_energy: opts.stop_energy,
             fall: opts.fall_angle,
@@ -308,6 +311,7 @@ impl<'a> PhaseSystem<'a> {
         }
         self.solved_at.clear();
         let tq = self.torques(&y[..n]);
+        self.torques = tq;
         self.walker.kkt_solve_into(
             &y[..n],
             &y[n..2 * n],
@@ -338,6 +342,8 @@ impl<'a> PhaseSystem<'a> {
         let (q, rest) = y.split_at(n);
         let qd = &rest[..n];
         let c = *self.walker.coords();
+        // The sines and cosines of `q`, once for every point guard (built on first use).
+        let mut pose: Option<Pose> = None;
         for ((gi, kind), spec) in g.iter_mut().zip(&self.kinds).zip(&self.guards) {
             if !(all || spec.sampled) {
                 continue;
@@ -347,10 +353,14 @@ impl<'a> PhaseSystem<'a> {
                     self.ws.multipliers()[row]
                 }
                 GuardKind::KneeLock => q[c.theta2s.unwrap_or(c.theta2)] - q[c.theta2],
-                GuardKind::Touchdown { leg, point } => height(self.walker, point.point(leg), q),
+                GuardKind::Touchdown { leg, point } => {
+                    let pose = pose.get_or_insert_with(|| Pose::new(q));
+                    coordinate_at(self.walker, point.point(leg), pose, 1)
+                }
                 GuardKind::Arm => {
-                    height_x(self.walker, Point::Ankle(Leg::Two), q)
-                        - height_x(self.walker, Point::Ankle(Leg::One), q)
+                    let pose = pose.get_or_insert_with(|| Pose::new(q));
+                    coordinate_at(self.walker, Point::Ankle(Leg::Two), pose, 0)
+                        - coordinate_at(self.walker, Point::Ankle(Leg::One), pose, 0)
                         - ARM_MARGIN * self.walker.params().leg_length
                 }
                 GuardKind::AnkleSwitch { leg } => q[c.foot(leg).unwrap_or(0)] - q[c.shank(leg)],
@@ -363,7 +373,8 @@ impl<'a> PhaseSystem<'a> {
                     }
                 }
                 GuardKind::Stopped => {
-                    self.walker.kinetic_energy(q, qd).unwrap_or(f64::NAN) - self.stop_energy
+                    let pose = pose.get_or_insert_with(|| Pose::new(q));
+                    self.walker.kinetic_energy_at(pose, qd).unwrap_or(f64::NAN) - self.stop_energy
                 }
             };
         }
@@ -382,9 +393,9 @@ impl System for PhaseSystem<'_> {
             dy.iter_mut().for_each(|v| *v = f64::NAN);
             return;
         }
-        let (q, rest) = y.split_at(n);
-        let qd = &rest[..n];
-        let tq = self.torques(q);
+        let qd = &y[n..2 * n];
+        // The torques of the solve just made (or found) at this `y`.
+        let tq = self.torques;
         dy[..n].copy_from_slice(qd);
         dy[n..2 * n].copy_from_slice(self.ws.solution());
         let c = self.walker.coords();
@@ -431,6 +442,12 @@ impl System for PhaseSystem<'_> {
     fn eval_sampled_guards(&mut self, _t: f64, y: &[f64], g: &mut [f64]) {
         self.fill_guards(y, g, false);
     }
+}
+
+/// Coordinate `k` (0: x, 1: y) of point `p` at `pose`, m (NaN if the walker has no such
+/// point): [`height`] and [`height_x`] with the sines and cosines of `q` shared.
+fn coordinate_at(w: &Walker, p: Point, pose: &Pose, k: usize) -> f64 {
+    w.position_at(p, pose).map(|v| v[k]).unwrap_or(f64::NAN)
 }
 
 /// The height (y) of point `p` at `q`, m (NaN if the walker has no such point).
