@@ -334,6 +334,9 @@ impl Core {
         for c in self.cands.iter_mut() {
             let i = c.guard;
             let s = f64::from(c.sign);
+            // Only guard `i` is read: a sampled one needs no more than the sampled evaluation
+            // (a position guard located without the contact forces' linear solve).
+            let sampled = self.guards.get(i).is_some_and(|g| g.sampled);
             let (dense, y, f, y_tmp, g_tmp, stats) = (
                 &self.dense,
                 &self.y,
@@ -344,7 +347,11 @@ impl Core {
             );
             c.t = find_crossing(c.ta, s * c.ga, c.tb, s * c.gb, tol, |t| {
                 dense.eval(t, y, f, y_tmp);
-                sys.eval_guards(t, y_tmp, g_tmp);
+                if sampled {
+                    sys.eval_sampled_guards(t, y_tmp, g_tmp);
+                } else {
+                    sys.eval_guards(t, y_tmp, g_tmp);
+                }
                 stats.guard_evals += 1;
                 match g_tmp.get(i) {
                     Some(&g) if g.is_finite() => Ok(s * g),

@@ -94,9 +94,10 @@ pub trait System {
     /// Evaluate all guards at `(t, y)` into `g` (`g.len() == guards().len()`). Default: nothing.
     fn eval_guards(&mut self, _t: f64, _y: &[f64], _g: &mut [f64]) {}
 
-    /// Evaluate the guards at an interior sample of a step ([`EventOptions::samples`](crate::EventOptions::samples) `> 0`): only the
-    /// entries of guards with [`Guard::sampled`] are read, so a system may leave the others
-    /// alone. Default: [`System::eval_guards`].
+    /// Evaluate the guards at an interior sample of a step ([`EventOptions::samples`](crate::EventOptions::samples) `> 0`), or
+    /// at a trial point of the root finder locating a crossing of a guard with
+    /// [`Guard::sampled`]: only the entries of guards with [`Guard::sampled`] are read, so a
+    /// system may leave the others alone. Default: [`System::eval_guards`].
     fn eval_sampled_guards(&mut self, t: f64, y: &[f64], g: &mut [f64]) {
         self.eval_guards(t, y, g)
     }
