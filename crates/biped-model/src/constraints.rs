@@ -810,7 +810,8 @@ fn cholesky_rel<const N: usize>(
         for k in 0..j {
             d -= a[j][k] * a[j][k];
         }
-        if d.is_nan() || d <= min_pivot || d.is_infinite() {
+        // Not above the bound, infinite or NaN.
+        if !(d > min_pivot && d < f64::INFINITY) {
             return Err((j, d));
         }
         let d = d.sqrt();

@@ -365,6 +365,9 @@ pub struct Walker {
     masses: Vec<PointMass>,
     /// The chain of each point mass, in the order of `masses` (the hot path's view).
     mass_chains: Vec<(Chain, f64)>,
+    /// The total mass summed in the order of `mass_chains`: the `x_h` and `y_h` diagonal
+    /// entries of `M_q` (each mass adds `m 1 1 + (m 0) 0 = m` to them).
+    mass_sum: f64,
     gravity: [f64; 2],
 }
 
@@ -429,15 +432,17 @@ impl Walker {
             }
         }
         let gravity = [p.gravity * p.slope.sin(), -p.gravity * p.slope.cos()];
-        let mass_chains = masses
+        let mass_chains: Vec<(Chain, f64)> = masses
             .iter()
             .filter_map(|pm| chains[pm.point.slot()].map(|c| (c, pm.mass)))
             .collect();
+        let mass_sum = mass_chains.iter().fold(0.0, |s, &(_, m)| s + m);
         Ok(Walker {
             params,
             coords,
             chains,
             masses,
+            mass_sum,
             mass_chains,
             gravity,
         })
@@ -616,17 +621,25 @@ impl Walker {
             row[..n].iter_mut().for_each(|v| *v = 0.0);
         }
         f[..n].iter_mut().for_each(|v| *v = 0.0);
+        // The constant columns of x_h and y_h, (1, 0) and (0, 1): their entries take the
+        // products with 1 and drop those with 0 (adding +-0 to an accumulator that starts at
+        // +0 changes no bit; the columns are finite for a finite q).
+        l[0][0] = self.mass_sum;
+        l[1][1] = self.mass_sum;
         let g = self.gravity;
         for (chain, m) in &self.mass_chains {
-            let jac = jacobian_of(chain, pose);
-            let conv = convective_of(chain, pose, qd);
+            let (cols, len, conv) = rotated_columns(chain, pose, qd);
             let fm = [m * (g[0] - conv[0]), m * (g[1] - conv[1])];
-            let cols = jac.columns();
+            f[0] += fm[0];
+            f[1] += fm[1];
+            let cols = &cols[..len];
             for &(i, a) in cols {
                 let i = i.min(MAX_DOF - 1);
                 f[i] += a[0] * fm[0] + a[1] * fm[1];
                 let ma = [m * a[0], m * a[1]];
                 let li = &mut l[i];
+                li[0] += ma[0];
+                li[1] += ma[1];
                 for &(j, b) in cols {
                     if j <= i {
                         li[j] += ma[0] * b[0] + ma[1] * b[1];
@@ -797,6 +810,31 @@ fn convective_of(chain: &Chain, pose: &Pose, qd: &[f64]) -> [f64; 2] {
     a
 }
 
+/// The Jacobian columns of a chain's rotated terms (`J R(q_i) c`, in chain order, the
+/// constant `x_h` and `y_h` columns left out) and its convective acceleration, each rotation
+/// computed once: the same values as [`jacobian_of`] and [`convective_of`].
+#[inline(always)]
+fn rotated_columns(
+    chain: &Chain,
+    pose: &Pose,
+    qd: &[f64],
+) -> ([(usize, [f64; 2]); 3], usize, [f64; 2]) {
+    let mut cols = [(0usize, [0.0, 0.0]); 3];
+    let mut a = [0.0, 0.0];
+    let terms = chain.terms();
+    for (col, t) in cols.iter_mut().zip(terms) {
+        let r = pose.rot(t.idx, t.c);
+        *col = (t.idx, [-r[1], r[0]]);
+        let w = qd.get(t.idx).copied().unwrap_or(0.0);
+        let w2 = w * w;
+        a[0] -= r[0] * w2;
+        a[1] -= r[1] * w2;
+    }
+    (cols, terms.len(), a)
+}
+
+/// Position, Jacobian and convective acceleration of a point, each rotation computed once
+/// (the values of [`position_of`], [`jacobian_of`] and [`convective_of`]).
 pub(crate) fn point_kinematics(
     walker: &Walker,
     p: Point,
@@ -804,9 +842,22 @@ pub(crate) fn point_kinematics(
     qd: &[f64],
 ) -> Result<([f64; 2], PointJacobian, [f64; 2]), ModelError> {
     let chain = walker.chain(p)?;
-    Ok((
-        position_of(chain, pose),
-        jacobian_of(chain, pose),
-        convective_of(chain, pose, qd),
-    ))
+    let mut pos = [pose.q[0], pose.q[1]];
+    let mut cols = [(0usize, [0.0, 0.0]); 5];
+    cols[0] = (0, [1.0, 0.0]);
+    cols[1] = (1, [0.0, 1.0]);
+    let mut len = 2;
+    let mut a = [0.0, 0.0];
+    for t in chain.terms() {
+        let r = pose.rot(t.idx, t.c);
+        pos[0] += r[0];
+        pos[1] += r[1];
+        cols[len] = (t.idx, [-r[1], r[0]]);
+        len += 1;
+        let w = qd.get(t.idx).copied().unwrap_or(0.0);
+        let w2 = w * w;
+        a[0] -= r[0] * w2;
+        a[1] -= r[1] * w2;
+    }
+    Ok((pos, PointJacobian { cols, len }, a))
 }
