@@ -628,7 +628,7 @@ impl Walker {
         l[1][1] = self.mass_sum;
         let g = self.gravity;
         for (chain, m) in &self.mass_chains {
-            let (cols, len, conv) = rotated_columns(chain, pose, qd);
+            let ((cols, len), conv) = rotated_columns(chain, pose, qd);
             let fm = [m * (g[0] - conv[0]), m * (g[1] - conv[1])];
             f[0] += fm[0];
             f[1] += fm[1];
@@ -810,15 +810,14 @@ fn convective_of(chain: &Chain, pose: &Pose, qd: &[f64]) -> [f64; 2] {
     a
 }
 
+/// Up to three Jacobian columns `(coordinate index, dp/dq_i)` and how many are used.
+type Columns = ([(usize, [f64; 2]); 3], usize);
+
 /// The Jacobian columns of a chain's rotated terms (`J R(q_i) c`, in chain order, the
 /// constant `x_h` and `y_h` columns left out) and its convective acceleration, each rotation
 /// computed once: the same values as [`jacobian_of`] and [`convective_of`].
 #[inline(always)]
-fn rotated_columns(
-    chain: &Chain,
-    pose: &Pose,
-    qd: &[f64],
-) -> ([(usize, [f64; 2]); 3], usize, [f64; 2]) {
+fn rotated_columns(chain: &Chain, pose: &Pose, qd: &[f64]) -> (Columns, [f64; 2]) {
     let mut cols = [(0usize, [0.0, 0.0]); 3];
     let mut a = [0.0, 0.0];
     let terms = chain.terms();
@@ -830,7 +829,7 @@ fn rotated_columns(
         a[0] -= r[0] * w2;
         a[1] -= r[1] * w2;
     }
-    (cols, terms.len(), a)
+    ((cols, terms.len()), a)
 }
 
 /// Position, Jacobian and convective acceleration of a point, each rotation computed once
