@@ -268,17 +268,19 @@ impl Chain {
 }
 
 /// A configuration with the sines and cosines of its angles computed once, shared by every
-/// point of one evaluation (the hot path of the KKT solve).
+/// point of one evaluation (the hot path of the KKT solve; the guards of a phase, which ask
+/// for several points at one `q`, through [`Walker::position_at`]).
 #[derive(Debug, Clone, Copy)]
-pub(crate) struct Pose {
+pub struct Pose {
     pub(crate) q: [f64; MAX_DOF],
     sin: [f64; MAX_DOF],
     cos: [f64; MAX_DOF],
 }
 
 impl Pose {
-    /// `q` must have the walker's length (checked by the callers).
-    pub(crate) fn new(q: &[f64]) -> Pose {
+    /// The pose of `q`, which should have the walker's length (entries past [`MAX_DOF`] are
+    /// ignored, missing ones count as 0).
+    pub fn new(q: &[f64]) -> Pose {
         let mut p = Pose {
             q: [0.0; MAX_DOF],
             sin: [0.0; MAX_DOF],
@@ -363,6 +365,9 @@ pub struct Walker {
     masses: Vec<PointMass>,
     /// The chain of each point mass, in the order of `masses` (the hot path's view).
     mass_chains: Vec<(Chain, f64)>,
+    /// The total mass summed in the order of `mass_chains`: the `x_h` and `y_h` diagonal
+    /// entries of `M_q` (each mass adds `m 1 1 + (m 0) 0 = m` to them).
+    mass_sum: f64,
     gravity: [f64; 2],
 }
 
@@ -427,15 +432,17 @@ impl Walker {
             }
         }
         let gravity = [p.gravity * p.slope.sin(), -p.gravity * p.slope.cos()];
-        let mass_chains = masses
+        let mass_chains: Vec<(Chain, f64)> = masses
             .iter()
             .filter_map(|pm| chains[pm.point.slot()].map(|c| (c, pm.mass)))
             .collect();
+        let mass_sum = mass_chains.iter().fold(0.0, |s, &(_, m)| s + m);
         Ok(Walker {
             params,
             coords,
             chains,
             masses,
+            mass_sum,
             mass_chains,
             gravity,
         })
@@ -487,6 +494,13 @@ impl Walker {
     pub fn position(&self, p: Point, q: &[f64]) -> Result<[f64; 2], ModelError> {
         self.check_len("q", q)?;
         Ok(position_of(self.chain(p)?, &Pose::new(q)))
+    }
+
+    /// Position of a point at a [`Pose`] built from a `q` of the walker's length, m: the
+    /// same value as [`Walker::position`] at that `q`, with the sines and cosines of `q`
+    /// computed once for every point asked for.
+    pub fn position_at(&self, p: Point, pose: &Pose) -> Result<[f64; 2], ModelError> {
+        Ok(position_of(self.chain(p)?, pose))
     }
 
     /// Velocity of a point, m/s: `T_p qdot`.
@@ -586,34 +600,54 @@ impl Walker {
         Ok(())
     }
 
-    /// `M_q` (eq. 8) and `F_q` (eq. 9) in one pass over the point masses (each Jacobian
-    /// computed once): the assembly of the KKT solve.
-    pub(crate) fn assemble_pose(
+    /// The lower triangle of `M_q` (eq. 8, `i >= j`; the upper is left alone) into `l` and
+    /// `F_q` (eq. 9) into `f`, for `n == self.dof()`, in one pass over the point masses (each
+    /// Jacobian computed once): the assembly of the KKT solve of eq. (11), which needs only the
+    /// lower triangle (its Cholesky factor is written over it). Each mass adds
+    /// `(m T_i) . T_j` to entry `(i, j)`, masses in order, then columns in order; inlined with a
+    /// constant `n` by the KKT solve.
+    #[inline(always)]
+    pub(crate) fn assemble_lower(
         &self,
+        n: usize,
         pose: &Pose,
         qd: &[f64],
         torques: &JointTorques,
-        m_out: &mut [f64],
-        f_out: &mut [f64],
+        l: &mut [[f64; MAX_DOF]; MAX_DOF],
+        f: &mut [f64; MAX_DOF],
     ) {
-        let n = self.coords.n;
-        m_out.iter_mut().for_each(|v| *v = 0.0);
-        f_out.iter_mut().for_each(|v| *v = 0.0);
+        let n = n.min(MAX_DOF);
+        for row in l.iter_mut().take(n) {
+            row[..n].iter_mut().for_each(|v| *v = 0.0);
+        }
+        f[..n].iter_mut().for_each(|v| *v = 0.0);
+        // The constant columns of x_h and y_h, (1, 0) and (0, 1): their entries take the
+        // products with 1 and drop those with 0 (adding +-0 to an accumulator that starts at
+        // +0 changes no bit; the columns are finite for a finite q).
+        l[0][0] = self.mass_sum;
+        l[1][1] = self.mass_sum;
         let g = self.gravity;
         for (chain, m) in &self.mass_chains {
-            let jac = jacobian_of(chain, pose);
-            let conv = convective_of(chain, pose, qd);
-            let f = [m * (g[0] - conv[0]), m * (g[1] - conv[1])];
-            let cols = jac.columns();
+            let ((cols, len), conv) = rotated_columns(chain, pose, qd);
+            let fm = [m * (g[0] - conv[0]), m * (g[1] - conv[1])];
+            f[0] += fm[0];
+            f[1] += fm[1];
+            let cols = &cols[..len];
             for &(i, a) in cols {
-                f_out[i] += a[0] * f[0] + a[1] * f[1];
+                let i = i.min(MAX_DOF - 1);
+                f[i] += a[0] * fm[0] + a[1] * fm[1];
                 let ma = [m * a[0], m * a[1]];
+                let li = &mut l[i];
+                li[0] += ma[0];
+                li[1] += ma[1];
                 for &(j, b) in cols {
-                    m_out[i * n + j] += ma[0] * b[0] + ma[1] * b[1];
+                    if j <= i {
+                        li[j] += ma[0] * b[0] + ma[1] * b[1];
+                    }
                 }
             }
         }
-        self.add_joint_torques(pose, qd, torques, f_out);
+        self.add_joint_torques(pose, qd, torques, &mut f[..n]);
     }
 
     fn add_joint_torques(&self, pose: &Pose, qd: &[f64], torques: &JointTorques, out: &mut [f64]) {
@@ -645,10 +679,15 @@ impl Walker {
     pub fn kinetic_energy(&self, q: &[f64], qd: &[f64]) -> Result<f64, ModelError> {
         self.check_len("q", q)?;
         self.check_len("qdot", qd)?;
+        self.kinetic_energy_at(&Pose::new(q), qd)
+    }
+
+    /// [`Walker::kinetic_energy`] at a [`Pose`] built from a `q` of the walker's length.
+    pub fn kinetic_energy_at(&self, pose: &Pose, qd: &[f64]) -> Result<f64, ModelError> {
+        self.check_len("qdot", qd)?;
         let mut e = 0.0;
-        let pose = Pose::new(q);
         for pm in &self.masses {
-            let v = velocity_of(self.chain(pm.point)?, &pose, qd);
+            let v = velocity_of(self.chain(pm.point)?, pose, qd);
             e += 0.5 * pm.mass * (v[0] * v[0] + v[1] * v[1]);
         }
         Ok(e)
@@ -771,6 +810,30 @@ fn convective_of(chain: &Chain, pose: &Pose, qd: &[f64]) -> [f64; 2] {
     a
 }
 
+/// Up to three Jacobian columns `(coordinate index, dp/dq_i)` and how many are used.
+type Columns = ([(usize, [f64; 2]); 3], usize);
+
+/// The Jacobian columns of a chain's rotated terms (`J R(q_i) c`, in chain order, the
+/// constant `x_h` and `y_h` columns left out) and its convective acceleration, each rotation
+/// computed once: the same values as [`jacobian_of`] and [`convective_of`].
+#[inline(always)]
+fn rotated_columns(chain: &Chain, pose: &Pose, qd: &[f64]) -> (Columns, [f64; 2]) {
+    let mut cols = [(0usize, [0.0, 0.0]); 3];
+    let mut a = [0.0, 0.0];
+    let terms = chain.terms();
+    for (col, t) in cols.iter_mut().zip(terms) {
+        let r = pose.rot(t.idx, t.c);
+        *col = (t.idx, [-r[1], r[0]]);
+        let w = qd.get(t.idx).copied().unwrap_or(0.0);
+        let w2 = w * w;
+        a[0] -= r[0] * w2;
+        a[1] -= r[1] * w2;
+    }
+    ((cols, terms.len()), a)
+}
+
+/// Position, Jacobian and convective acceleration of a point, each rotation computed once
+/// (the values of [`position_of`], [`jacobian_of`] and [`convective_of`]).
 pub(crate) fn point_kinematics(
     walker: &Walker,
     p: Point,
@@ -778,9 +841,22 @@ pub(crate) fn point_kinematics(
     qd: &[f64],
 ) -> Result<([f64; 2], PointJacobian, [f64; 2]), ModelError> {
     let chain = walker.chain(p)?;
-    Ok((
-        position_of(chain, pose),
-        jacobian_of(chain, pose),
-        convective_of(chain, pose, qd),
-    ))
+    let mut pos = [pose.q[0], pose.q[1]];
+    let mut cols = [(0usize, [0.0, 0.0]); 5];
+    cols[0] = (0, [1.0, 0.0]);
+    cols[1] = (1, [0.0, 1.0]);
+    let mut len = 2;
+    let mut a = [0.0, 0.0];
+    for t in chain.terms() {
+        let r = pose.rot(t.idx, t.c);
+        pos[0] += r[0];
+        pos[1] += r[1];
+        cols[len] = (t.idx, [-r[1], r[0]]);
+        len += 1;
+        let w = qd.get(t.idx).copied().unwrap_or(0.0);
+        let w2 = w * w;
+        a[0] -= r[0] * w2;
+        a[1] -= r[1] * w2;
+    }
+    Ok((pos, PointJacobian { cols, len }, a))
 }
