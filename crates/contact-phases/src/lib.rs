@@ -66,6 +66,7 @@ pub mod config;
 pub mod error;
 pub mod event;
 pub mod gsection;
+pub mod heel_strike;
 pub mod hybrid;
 pub mod impact;
 pub mod label;
