@@ -11,6 +11,7 @@ mod fixed_point_cmd;
 mod gait_cmd;
 mod grid_cmd;
 mod grid_io;
+mod heel_strike_cmd;
 mod merge_cmd;
 mod model_cmd;
 mod plot;
@@ -74,6 +75,10 @@ enum Command {
     /// binding constraint, the free engine's check, the multipliers.
     #[command(allow_negative_numbers = true)]
     Gait(gait_cmd::GaitArgs),
+    /// Heel-strike on a flat trailing foot over every heel-velocity direction: the F H / F I /
+    /// no-impact sectors per step length, foot pitch and arriving ankle (CSV, PNG, SVG).
+    #[command(allow_negative_numbers = true)]
+    HeelStrike(heel_strike_cmd::HeelStrikeArgs),
 }
 
 /// `writeln!` into a `String` (which cannot fail).
@@ -219,6 +224,7 @@ fn main() -> ExitCode {
             }
             text
         }),
+        Command::HeelStrike(args) => heel_strike_cmd::heel_strike(&args),
     };
     match result {
         Ok(text) => {

@@ -16,6 +16,7 @@ use gait_search::continuation::Branch;
 use crate::UserError;
 
 pub(crate) mod gaits;
+pub(crate) mod heel_sectors;
 
 static FONT: Once = Once::new();
 

@@ -779,8 +779,7 @@ impl ConfigSectors {
         self.sectors
             .iter()
             .filter(|s| s.descending && s.outcome == outcome)
-            .map(Sector::width)
-            .sum()
+            .fold(0.0, |sum, s| sum + s.width())
     }
 }
 
