@@ -70,8 +70,8 @@ pub struct SurveyArgs {
     /// Guided flows per cell.
     #[arg(long, default_value = "24", value_parser = check::count)]
     flows: usize,
-    /// Flows (smallest periodicity gap first) handed to the solver per cell.
-    #[arg(long, default_value = "4", value_parser = check::count)]
+    /// Flows (smallest periodicity gap first) handed to the solver per cell (0: flows only).
+    #[arg(long, default_value = "4", value_parser = check::count0)]
     candidates: usize,
     /// Orbit solves the margin search may spend per cell.
     #[arg(long, default_value = "30", value_parser = check::count)]

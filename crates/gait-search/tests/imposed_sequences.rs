@@ -482,3 +482,41 @@ fn the_new_contact_rule_checks_only_the_arriving_impulse() {
     );
     assert_eq!(new.entries, expected);
 }
+
+/// The survey (`gait_search::imposed::survey`) of the gait5 preset's own sequence from its
+/// fixed point finds its orbit (the unperturbed guided flow is the free step) with a positive
+/// margin, and its margin search does not lose any.
+#[test]
+fn a_survey_of_a_walking_sequence_finds_its_gait() {
+    use gait_search::imposed::{survey, SurveyOptions};
+    let map = WalkerMap::new(WalkerConfig::preset("gait5").unwrap()).unwrap();
+    let fp = find_fixed_point(&map, map.start(), &NewtonOptions::default()).unwrap();
+    let Case {
+        mut model, guess, ..
+    } = case("gait5");
+    let sim = model.simulator().clone();
+    let mut start = sim.state_from_section(map.trailing(), &fp.z).unwrap();
+    for r in &model.spec().start_released.clone() {
+        let u = match *r {
+            contact_phases::sequence::Released::Point(leg, pt) => {
+                contact_phases::Unilateral::Contact(leg, pt)
+            }
+            contact_phases::sequence::Released::Knee => contact_phases::Unilateral::Knee,
+        };
+        contact_phases::impact::release_unilateral(sim.walker(), &mut start, u);
+    }
+    let mut opts = SurveyOptions::default_for(0, 4.0);
+    opts.flows = 3;
+    opts.candidates = 1;
+    opts.best.budget = 4;
+    let s = survey(&mut model, &start, 0, None, &guess.p, &opts);
+    assert!(s.best_gap.unwrap() < 1e-8, "{:?}", s.best_gap);
+    let (_, m) = s
+        .orbit
+        .as_ref()
+        .unwrap_or_else(|| panic!("no orbit: {:?}", s.last_stop));
+    assert!(m.margin > 0.0, "{} = {}", m.binding, m.margin);
+    if let Some(b) = &s.best {
+        assert!(b.margins.margin >= m.margin);
+    }
+}

@@ -298,11 +298,11 @@ impl ImposedWalker {
             };
             let mut found = None;
             let mut armed = false;
-            let mut k = 1;
-            while k < samples.len() {
-                let (t0, g0, a0) = samples[k - 1];
-                let (t1, g1, _) = samples[k];
-                k += 1;
+            let mut ks = 1;
+            while ks < samples.len() {
+                let (t0, g0, a0) = samples[ks - 1];
+                let (t1, g1, _) = samples[ks];
+                ks += 1;
                 if !(g0.is_finite() && g1.is_finite()) {
                     break;
                 }

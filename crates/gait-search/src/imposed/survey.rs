@@ -18,7 +18,7 @@
 //! that finds no orbit, or only orbits of negative margin, is not a proof that none exists.
 
 use contact_phases::sequence::SequenceSpec;
-use contact_phases::FullState;
+use contact_phases::{AnkleMode, FullState};
 
 use super::{best_margin, solve_imposed, BestMargin, BestMarginOptions, ImposedWalker, Margins};
 use crate::shooting::{Orbit, ShootingOptions, ShootingStop};
@@ -119,7 +119,8 @@ pub fn survey(
 ) -> Survey {
     let mass = model.simulator().walker().params().total_mass;
     let mut rng = Rng::new(opts.seed);
-    let mut flows: Vec<(f64, Orbit)> = Vec::new();
+    // Each flow with the ankle plan it ran with (the next flow overwrites the model's).
+    let mut flows: Vec<(f64, Orbit, Vec<[AnkleMode; 2]>)> = Vec::new();
     let mut lead =
         lead_in.map(|spec| ImposedWalker::new(model.simulator().clone(), spec.clone(), vec![]));
     for k in 0..opts.flows {
@@ -148,7 +149,7 @@ pub fn survey(
         let from = if lead.is_some() { 0 } else { first };
         if let Ok((o, gap)) = model.guided(&st, from, &p, opts.dt, opts.t_max) {
             if gap.is_finite() {
-                flows.push((gap, o));
+                flows.push((gap, o, model.plan.clone()));
             }
         }
     }
@@ -165,8 +166,9 @@ pub fn survey(
         best: None,
         last_stop: None,
     };
-    'candidates: for (_, o) in flows.into_iter().take(opts.candidates) {
+    'candidates: for (_, o, plan) in flows.into_iter().take(opts.candidates) {
         for pinned in [true, false] {
+            model.plan.clone_from(&plan);
             out.solves += 1;
             model.pin(pinned.then(|| o.p.clone()));
             let sol = solve_imposed(model, &o, &opts.shooting);
