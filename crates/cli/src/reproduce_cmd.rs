@@ -12,6 +12,7 @@ use gait_search::summary::GaitSummary;
 
 use crate::plot::gaits::{animation, comparison_figures, foot_figures, stick_figure};
 use crate::plot::{atlas_picture, basin_picture, Kind, Plot, PALETTE};
+use crate::survey_cmd::{survey_rows, survey_table, SurveyArgs};
 use crate::{grid_io, wln, UserError};
 
 /// Arguments of `biped reproduce`.
@@ -32,6 +33,10 @@ pub struct ReproduceArgs {
     /// Quick run: no atlas, 7 x 7 basins (for a first look); not with --atlas-n or --basin-n.
     #[arg(long, conflicts_with_all = ["atlas_n", "basin_n"])]
     quick: bool,
+    /// Leave out the survey of the five imposed sequences (`biped survey`, a few minutes; never
+    /// run with --quick).
+    #[arg(long)]
+    no_survey: bool,
 }
 
 /// The paper's numbers (section 4; MODEL.md 5).
@@ -136,8 +141,23 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<String, UserError> {
     }
     // 5. Per-gait comparison (Figs. 27-29).
     comparison_figures(&res.runs, out)?;
-    // 6. The report.
-    let report = report(&res, t0.elapsed().as_secs_f64());
+    // 6. The survey of the five sequences imposed (issue 13, item 3).
+    let survey = if args.quick || args.no_survey {
+        None
+    } else {
+        progress("survey of the five imposed sequences");
+        let sa = SurveyArgs::for_report();
+        let rows = survey_rows(&sa)?;
+        let path = out.join("survey.json");
+        std::fs::write(
+            &path,
+            format!("{}\n", serde_json::Value::Array(rows.clone())),
+        )
+        .map_err(io(&path))?;
+        Some((sa.command_line(), survey_table(&rows)))
+    };
+    // 7. The report.
+    let report = report(&res, survey.as_ref(), t0.elapsed().as_secs_f64());
     let path = out.join("REPORT.md");
     std::fs::write(&path, &report).map_err(io(&path))?;
     Ok(format!(
@@ -147,7 +167,7 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<String, UserError> {
     ))
 }
 
-fn report(res: &StudyResult, seconds: f64) -> String {
+fn report(res: &StudyResult, survey: Option<&(String, String)>, seconds: f64) -> String {
     let (runs, branches, critical, atlases, mass) = (
         &res.runs,
         &res.branches,
@@ -436,6 +456,20 @@ fn report(res: &StudyResult, seconds: f64) -> String {
             r,
             "\nFigs. 11, 13, 14 and 15 need that branch: they are not drawn in this run.\n"
         );
+    }
+    wln!(
+        r,
+        "## The five sequences imposed: a survey over the mass and the impulse rule\n"
+    );
+    match survey {
+        Some((cmd, table)) => {
+            wln!(r, "Each row imposes the paper's sequence of the gait on its preset's walker at the paper's stiffness, with the total mass and the impact-model variant of the row (MODEL.md 6b: `paper` is MODEL.md's impact model; `new-contact` checks only the new contact's impulse, keeping the persisting contacts for the force check after the impact, which lets the ground pull for that instant). Guided flows of the imposed sequence from perturbed starts and torques give first guesses; the sequence solver closes the orbit; the margin search over the hip torques of the sequence's labels gives the best margin, and its binding constraint names what forbids the gait where it is negative. A row with no orbit, or a negative margin, is a result of that search only (its flows, solves and budget), not a proof. Computed by `{cmd}` (survey.json holds every field).\n");
+            wln!(r, "{table}");
+        }
+        None => wln!(
+            r,
+            "Not run (`--quick` or `--no-survey`); `biped survey` computes it.\n"
+        ),
     }
     wln!(r, "## Figures per gait\n");
     for run in runs {

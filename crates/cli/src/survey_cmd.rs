@@ -184,6 +184,7 @@ fn cell(g: u8, variant: Variant, mass: f64, args: &SurveyArgs) -> Result<Value, 
         "k_a": cfg.walker.ankle.k_a, "k_b": cfg.walker.ankle.k_b,
         "flows": s.flows, "followed": s.followed, "best_gap": s.best_gap,
         "solves": s.solves, "orbit": s.orbit.is_some(), "last_stop": s.last_stop,
+        "flow_stops": s.stops.iter().map(|(w, n)| json!({"reason": w, "flows": n})).collect::<Vec<_>>(),
     });
     let Some((orbit, m)) = &s.orbit else {
         return Ok(v);
@@ -229,9 +230,53 @@ fn cell(g: u8, variant: Variant, mass: f64, args: &SurveyArgs) -> Result<Value, 
     Ok(v)
 }
 
+impl SurveyArgs {
+    /// The survey of `biped reproduce`'s report: every gait, M = 4, 7, 10 kg, the paper's
+    /// impact model and the new-contact rule, 16 flows, 3 candidates, 20 margin solves.
+    pub(crate) fn for_report() -> Self {
+        SurveyArgs {
+            gaits: vec![1, 2, 3, 4, 5],
+            mass: vec![4.0, 7.0, 10.0],
+            variants: vec![Variant::Paper, Variant::NewContact],
+            flows: 16,
+            candidates: 3,
+            budget: 20,
+            seed: 1,
+            rtol: 1e-11,
+            threads: None,
+            json: false,
+        }
+    }
+
+    /// The command line that runs this survey.
+    pub(crate) fn command_line(&self) -> String {
+        let list = |v: Vec<String>| v.join(",");
+        format!(
+            "biped survey --gaits {} --mass {} --variants {} --flows {} --candidates {} --budget {} --seed {} --rtol {:e}",
+            list(self.gaits.iter().map(|g| g.to_string()).collect()),
+            list(self.mass.iter().map(|m| m.to_string()).collect()),
+            list(self.variants.iter().map(|v| v.name().to_string()).collect()),
+            self.flows,
+            self.candidates,
+            self.budget,
+            self.seed,
+            self.rtol
+        )
+    }
+}
+
 /// `biped survey`.
 pub fn survey_cmd(args: &SurveyArgs) -> Result<String, UserError> {
     set_threads(args.threads)?;
+    let rows = survey_rows(args)?;
+    if args.json {
+        return Ok(format!("{}\n", Value::Array(rows)));
+    }
+    Ok(survey_table(&rows))
+}
+
+/// The survey's rows (one JSON object per gait, variant and mass, in that order).
+pub(crate) fn survey_rows(args: &SurveyArgs) -> Result<Vec<Value>, UserError> {
     let mut cells = Vec::new();
     for &g in &args.gaits {
         for &variant in &args.variants {
@@ -240,21 +285,41 @@ pub fn survey_cmd(args: &SurveyArgs) -> Result<String, UserError> {
             }
         }
     }
+    let progress = crate::progress::Progress::new("survey");
+    let done = std::sync::atomic::AtomicUsize::new(0);
     let rows: Vec<Result<Value, UserError>> = cells
         .par_iter()
-        .map(|&(g, variant, m)| cell(g, variant, m, args))
+        .map(|&(g, variant, m)| {
+            let r = cell(g, variant, m, args);
+            let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            let margin = r
+                .as_ref()
+                .ok()
+                .and_then(|v| v["margin"].as_f64())
+                .map_or("no orbit".to_string(), |x| format!("margin {x:.4}"));
+            progress.report(
+                &format!(
+                    "{k}/{} cells (gait {g}, {}, M {m}: {margin})",
+                    cells.len(),
+                    variant.name()
+                ),
+                true,
+            );
+            r
+        })
         .collect();
-    let rows: Vec<Value> = rows.into_iter().collect::<Result<_, _>>()?;
-    if args.json {
-        return Ok(format!("{}\n", Value::Array(rows)));
-    }
+    rows.into_iter().collect()
+}
+
+/// The survey's rows as a markdown table.
+pub(crate) fn survey_table(rows: &[Value]) -> String {
     let mut out = String::new();
     wln!(
         out,
         "| gait | variant | M kg | K_a, K_b | flows followed | best gap | best margin | binding | stable (rho) | v l/s | step l | SR |"
     );
     wln!(out, "|---|---|---|---|---|---|---|---|---|---|---|---|");
-    for r in &rows {
+    for r in rows {
         let f = |k: &str, p: usize| {
             r[k].as_f64()
                 .map_or("-".to_string(), |x| format!("{x:.p$}"))
@@ -265,6 +330,14 @@ pub fn survey_cmd(args: &SurveyArgs) -> Result<String, UserError> {
         };
         let binding = if r["orbit"].as_bool() == Some(true) {
             r["binding"].as_str().unwrap_or("-").to_string()
+        } else if r["followed"].as_u64() == Some(0) {
+            // No flow followed the sequence: where the most of them stopped.
+            let first = &r["flow_stops"][0];
+            format!(
+                "no flow: {} ({} flows)",
+                first["reason"].as_str().unwrap_or("?"),
+                first["flows"]
+            )
         } else {
             format!(
                 "no orbit ({} solves{})",
@@ -293,5 +366,5 @@ pub fn survey_cmd(args: &SurveyArgs) -> Result<String, UserError> {
             f("specific_resistance", 4),
         );
     }
-    Ok(out)
+    out
 }

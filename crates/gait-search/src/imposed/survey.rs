@@ -51,7 +51,9 @@ pub struct SurveyOptions {
 impl SurveyOptions {
     /// Defaults for a walker of total mass `total_mass` with `n` free torques: 40 flows, seed
     /// 1, torques within +/- 3 N m per 10 kg, angles +/- 0.03 rad, rates +/- 30%, scan step
-    /// 0.01 s up to 2 s, 6 candidates, the default margin search.
+    /// 0.01 s up to 2 s, 6 candidates, the solver's defaults but 12 iterations (a solve from a
+    /// flow that closes converges in a few; one that does not would spend the rest on central
+    /// differences of every segment), the default margin search.
     pub fn default_for(n: usize, total_mass: f64) -> Self {
         SurveyOptions {
             flows: 40,
@@ -62,7 +64,10 @@ impl SurveyOptions {
             dt: 0.01,
             t_max: 2.0,
             candidates: 6,
-            shooting: ShootingOptions::default(),
+            shooting: ShootingOptions {
+                max_iterations: 12,
+                ..ShootingOptions::default()
+            },
             best: BestMarginOptions::default_for(n, total_mass),
         }
     }
@@ -75,6 +80,9 @@ pub struct Survey {
     pub flows: usize,
     /// See `flows`.
     pub followed: usize,
+    /// Why the flows that did not follow the sequence stopped, with how many stopped so, most
+    /// frequent first (ties in the order first met).
+    pub stops: Vec<(String, usize)>,
     /// The smallest periodicity gap of a guided flow (max norm over the coordinates and
     /// rates), if any flow followed the sequence.
     pub best_gap: Option<f64>,
@@ -121,6 +129,14 @@ pub fn survey(
     let mut rng = Rng::new(opts.seed);
     // Each flow with the ankle plan it ran with (the next flow overwrites the model's).
     let mut flows: Vec<(f64, Orbit, Vec<[AnkleMode; 2]>)> = Vec::new();
+    let mut stops: Vec<(String, usize)> = Vec::new();
+    let count = |stops: &mut Vec<(String, usize)>, why: String| match stops
+        .iter_mut()
+        .find(|(w, _)| *w == why)
+    {
+        Some((_, n)) => *n += 1,
+        None => stops.push((why, 1)),
+    };
     let mut lead =
         lead_in.map(|spec| ImposedWalker::new(model.simulator().clone(), spec.clone(), vec![]));
     for k in 0..opts.flows {
@@ -138,28 +154,34 @@ pub fn survey(
             }
         }
         if let Some(lw) = lead.as_mut() {
-            let Ok((o, _)) = lw.guided(&st, first, &[], opts.dt, opts.t_max) else {
-                continue;
-            };
-            let Ok(s) = lw.section_state(&o) else {
-                continue;
-            };
-            st = s;
+            let lead_start = lw
+                .guided(&st, first, &[], opts.dt, opts.t_max)
+                .and_then(|(o, _)| lw.section_state(&o));
+            match lead_start {
+                Ok(s) => st = s,
+                Err(e) => {
+                    count(&mut stops, format!("lead-in: {e}"));
+                    continue;
+                }
+            }
         }
         let from = if lead.is_some() { 0 } else { first };
-        if let Ok((o, gap)) = model.guided(&st, from, &p, opts.dt, opts.t_max) {
-            if gap.is_finite() {
-                flows.push((gap, o, model.plan.clone()));
-            }
+        match model.guided(&st, from, &p, opts.dt, opts.t_max) {
+            Ok((o, gap)) if gap.is_finite() => flows.push((gap, o, model.plan.clone())),
+            Ok(_) => count(&mut stops, "a gap that is not finite".into()),
+            Err(e) => count(&mut stops, e.to_string()),
         }
     }
     let followed = flows.len();
     // Stable order: by gap, ties by the order tried.
     flows.sort_by(|a, b| a.0.total_cmp(&b.0));
     let best_gap = flows.first().map(|f| f.0);
+    // Most frequent first; the sort is stable, so ties keep the order first met.
+    stops.sort_by_key(|s| std::cmp::Reverse(s.1));
     let mut out = Survey {
         flows: opts.flows,
         followed,
+        stops,
         best_gap,
         solves: 0,
         orbit: None,
