@@ -49,11 +49,12 @@ pub enum Constraint {
         /// Its height, m (0: the ground).
         height: f64,
     },
-    /// Leg 2's knee locked at its rest angle: `theta2s - theta2 - kappa0 = 0`. One row,
+    /// Leg 2's knee on its stop or locked, at the knee-lock angle:
+    /// `theta2s - theta2 - kappa_lock = 0` ([`crate::Knee::lock_angle`], default 0). One row,
     /// `knee2.lock` (a torque on the shank, N m).
     KneeLock,
     /// A foot locked perpendicular to its shank: `theta_f - theta_s = 0` (MODEL.md 4, a foot
-    /// with no ground contact). One row, `ankle<leg>.lock` (a torque on the foot, N m).
+    /// with no ground contact; `theta_s` with [`Walker::shank_offset`]). One row, `ankle<leg>.lock` (a torque on the foot, N m).
     FootLocked(Leg),
 }
 
@@ -386,7 +387,7 @@ impl Walker {
                     ws.phi[r] = [0.0; MAX_DOF];
                     ws.phi[r][i2s] = 1.0;
                     ws.phi[r][c.theta2] = -1.0;
-                    ws.xi[r] = q[i2s] - q[c.theta2] - self.params().knee.rest_angle;
+                    ws.xi[r] = q[i2s] - q[c.theta2] - self.params().knee.lock_angle;
                     ws.gamma[r] = 0.0;
                     r += 1;
                 }
@@ -396,7 +397,7 @@ impl Walker {
                     ws.phi[r] = [0.0; MAX_DOF];
                     ws.phi[r][f] = 1.0;
                     ws.phi[r][s] -= 1.0;
-                    ws.xi[r] = q[f] - q[s];
+                    ws.xi[r] = q[f] - q[s] - self.shank_offset(leg);
                     ws.gamma[r] = 0.0;
                     r += 1;
                 }

@@ -63,8 +63,8 @@ pub use constraints::{
 };
 pub use error::ModelError;
 pub use params::{
-    Ankle, Body, BodyKind, FeetKind, Foot, Knee, Segment, Topology, WalkerParams, MAX_SPRING,
-    PRESETS,
+    Ankle, Body, BodyKind, FeetKind, Foot, Knee, Segment, Topology, WalkerParams, MAX_FOOT_INERTIA,
+    MAX_LOCK_ANGLE, MAX_SPRING, PRESETS,
 };
 pub use walker::{
     Coordinates, JointTorques, Leg, Point, PointJacobian, PointMass, Walker, MAX_DOF,

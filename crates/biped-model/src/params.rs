@@ -4,6 +4,15 @@
 //! normalizes every mass by it); lengths are in **metres** (with the default leg length
 //! `l = 1 m` they equal Table I's fractions of the leg length). Angles are in radians,
 //! stiffness in N m/rad, damping in N m s/rad.
+//!
+//! # The total mass is a scale, not a sum
+//! `total_mass` multiplies every fraction; the walker's actual mass is
+//! [`WalkerParams::total_point_mass`], `M (m_h + m_b + 2 (m_t + m_s + m_f))` (0.9999 M with
+//! Table I). A heavier foot (MODEL.md 6b, variant 2) is a larger `foot.mass` fraction: with
+//! `foot.mass = 0.1` and the other fractions of Table I the walker weighs
+//! `M (0.9999 + 2 (0.1 - 0.0355)) = 1.1289 M`, every other body keeping its mass in kg. To
+//! keep the total at `M` instead, lower the other fractions so that they sum to 1 with the
+//! feet. The foot's own rotational inertia [`Foot::inertia`] is in kg m^2 (not a fraction).
 
 use serde::{Deserialize, Serialize};
 
@@ -96,6 +105,14 @@ pub struct Foot {
     /// Signed distance of the foot CoM ahead of the ankle along the sole, m (Table I: 0.025);
     /// must lie on the foot: `-heel <= com <= toe`.
     pub com: f64,
+    /// Rotational inertia of the foot about its CoM, kg m^2 (absolute, not a fraction of `M`):
+    /// MODEL.md 6b, variant 2. Default 0, the paper's point-mass foot (MODEL.md 2). It adds
+    /// `inertia * dtheta_f^2 / 2` to the kinetic energy and `inertia` to the mass matrix's
+    /// diagonal entry of the foot angle, so it enters every KKT and impact solve, the energy
+    /// ledger and the angular momentum. Flat feet only (a point foot has no angle): at most
+    /// [`MAX_FOOT_INERTIA`].
+    #[serde(default)]
+    pub inertia: f64,
 }
 
 /// Knee joint of the swing leg (leg 2).
@@ -106,9 +123,20 @@ pub struct Knee {
     pub stiffness: f64,
     /// Viscous damping, N m s/rad. Default 0 (the paper has none; MODEL.md 2).
     pub damping: f64,
-    /// Rest knee angle `kappa = theta2s - theta2`, rad; also the angle of the knee stop and of
-    /// the knee lock. Default 0 (straight leg, MODEL.md 8).
+    /// Rest angle `kappa0` of the knee spring `-k (kappa - kappa0)`, rad, with the knee angle
+    /// `kappa = theta2s - theta2`. Default 0 (straight leg, MODEL.md 8); a simulation
+    /// (`contact-phases`) requires 0. The knee's stop and lock are at [`Knee::lock_angle`].
     pub rest_angle: f64,
+    /// The knee-lock angle `kappa_lock`, rad (MODEL.md 6b, variant 4): the angle of the swing
+    /// knee's stop and of its lock (`knee2.lock` is `kappa - kappa_lock = 0`; the knee-lock
+    /// impact C happens when a free knee rises through it), and so the angle at which the rigid
+    /// stance leg is bent: leg 1's shank is at `theta1 + kappa_lock` (`theta1` is its thigh).
+    /// Default 0, the straight leg of MODEL.md 4. The paper locks the knee "at a relatively
+    /// small angle to the thigh": a flexed knee is negative (the shank behind the thigh);
+    /// it must lie in `[-MAX_LOCK_ANGLE, 0]` (a lock beyond straight would be a
+    /// hyperextended knee). Knees only.
+    #[serde(default)]
+    pub lock_angle: f64,
 }
 
 /// Ankle springs (Fig. 9b, MODEL.md 4). The spring law itself lives in `contact-phases`.
@@ -199,11 +227,13 @@ impl WalkerParams {
                 toe: 0.15,
                 length: 0.25,
                 com: 0.025,
+                inertia: 0.0,
             },
             knee: Knee {
                 stiffness: 0.1,
                 damping: 0.0,
                 rest_angle: 0.0,
+                lock_angle: 0.0,
             },
             ankle: Ankle {
                 k_a: 50.0,
@@ -253,11 +283,13 @@ impl WalkerParams {
                 toe: 0.0,
                 length: 0.0,
                 com: 0.0,
+                inertia: 0.0,
             },
             knee: Knee {
                 stiffness: 0.0,
                 damping: 0.0,
                 rest_angle: 0.0,
+                lock_angle: 0.0,
             },
             ankle: Ankle {
                 k_a: 0.0,
@@ -319,7 +351,8 @@ impl WalkerParams {
     }
 
     /// Sum of all point masses present in the topology, kg (Table I's fractions sum to
-    /// 0.9999, used as given: MODEL.md 2).
+    /// 0.9999, used as given: MODEL.md 2): the walker's actual mass, which is `total_mass` only
+    /// if the fractions sum to 1 (see the module docs for a heavier foot).
     pub fn total_point_mass(&self) -> f64 {
         let mut m = self.hip_mass + 2.0 * (self.thigh.mass + self.shank.mass + self.foot.mass);
         if self.topology.upper_body == BodyKind::Bisecting {
@@ -330,7 +363,7 @@ impl WalkerParams {
 
     /// Check every field; the error names the field and the reason.
     pub fn validate(&self) -> Result<(), ModelError> {
-        let fields: [(&'static str, f64); 21] = [
+        let fields: [(&'static str, f64); 23] = [
             ("total_mass", self.total_mass),
             ("leg_length", self.leg_length),
             ("gravity", self.gravity),
@@ -352,6 +385,8 @@ impl WalkerParams {
             ("foot.com", self.foot.com),
             ("knee.stiffness", self.knee.stiffness),
             ("knee.rest_angle", self.knee.rest_angle),
+            ("foot.inertia", self.foot.inertia),
+            ("knee.lock_angle", self.knee.lock_angle),
         ];
         for (name, v) in fields {
             if !v.is_finite() {
@@ -459,6 +494,37 @@ impl WalkerParams {
                 ));
             }
         }
+        if !(0.0..=MAX_FOOT_INERTIA).contains(&self.foot.inertia) {
+            return Err(invalid(
+                "foot.inertia",
+                self.foot.inertia,
+                &format!("must lie in [0, {MAX_FOOT_INERTIA}] kg m^2"),
+            ));
+        }
+        if self.topology.feet == FeetKind::Point && self.foot.inertia != 0.0 {
+            return Err(invalid(
+                "foot.inertia",
+                self.foot.inertia,
+                "must be 0 with point feet (a point foot has no angle to spin)",
+            ));
+        }
+        if !(-MAX_LOCK_ANGLE..=0.0).contains(&self.knee.lock_angle) {
+            return Err(invalid(
+                "knee.lock_angle",
+                self.knee.lock_angle,
+                &format!(
+                    "must lie in [-{MAX_LOCK_ANGLE}, 0] rad: flexed (negative) or straight, \
+                     never hyperextended"
+                ),
+            ));
+        }
+        if !self.topology.knees && self.knee.lock_angle != 0.0 {
+            return Err(invalid(
+                "knee.lock_angle",
+                self.knee.lock_angle,
+                "must be 0 without knees",
+            ));
+        }
         match self.topology.feet {
             FeetKind::Flat => {
                 for (name, v) in [
@@ -499,6 +565,14 @@ impl WalkerParams {
 
 /// The largest spring stiffness (N m/rad) or damping (N m s/rad) of knees and ankles.
 pub const MAX_SPRING: f64 = 1e7;
+
+/// The largest foot inertia about its CoM, kg m^2 ([`Foot::inertia`]): a solid 10 kg slab of
+/// 1 m, far beyond any foot.
+pub const MAX_FOOT_INERTIA: f64 = 1.0;
+
+/// The largest knee flexion of the lock, rad ([`Knee::lock_angle`]): about 29 degrees, beyond
+/// "a relatively small angle to the thigh".
+pub const MAX_LOCK_ANGLE: f64 = 0.5;
 
 /// The names accepted by [`WalkerParams::preset`].
 pub const PRESETS: [&str; 2] = ["seven-link", "compass-gait"];

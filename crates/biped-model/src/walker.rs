@@ -20,6 +20,16 @@
 //! The paper's eq. (3) `T = dx/dq` stacks the `T_p` of the point masses; eq. (8)
 //! `M_q = T^T M T = sum_p m_p T_p^T T_p`; eq. (9)
 //! `F_q = T^T F - T^T M (dT/dq qdot) qdot`.
+//!
+//! # Foot inertia and a bent stance leg (MODEL.md 6b, variants 2 and 4)
+//! A foot with its own rotational inertia `I_f` about its CoM ([`crate::Foot::inertia`]) spins
+//! at its absolute angle's rate `dtheta_f`, so it adds `I_f e_f e_f^T` to `M_q` (`e_f` the unit
+//! vector of the foot angle), `I_f dtheta_f^2 / 2` to the kinetic energy and `I_f dtheta_f` to
+//! the angular momentum; it has no convective or gravity term (a constant inertia about its
+//! own CoM in the plane). With a knee-lock angle `kappa_lock` ([`crate::Knee::lock_angle`])
+//! the rigid stance leg is bent at it: leg 1's shank is at `theta1 + kappa_lock`, i.e. its
+//! constant vectors are `R(kappa_lock) (0, -a)`, and every use of the shank's angle (ankle
+//! deflection, foot lock) adds the offset [`Walker::shank_offset`].
 
 use crate::error::ModelError;
 use crate::params::{BodyKind, FeetKind, WalkerParams};
@@ -363,6 +373,9 @@ pub struct Walker {
     masses: Vec<PointMass>,
     /// The chain of each point mass, in the order of `masses` (the hot path's view).
     mass_chains: Vec<(Chain, f64)>,
+    /// `(foot angle index, inertia about the foot CoM, kg m^2)` of each foot with a nonzero
+    /// inertia (MODEL.md 6b, variant 2; empty by default).
+    rotors: Vec<(usize, f64)>,
     gravity: [f64; 2],
 }
 
@@ -373,6 +386,16 @@ impl Walker {
         let coords = Coordinates::new(&params);
         let p = &params;
         let down = |a: f64| [0.0, -a];
+        let lock = p.knee.lock_angle;
+        // Leg 1's shank at theta1 + kappa_lock: R(kappa_lock) (0, -a) (the straight leg's
+        // (0, -a) exactly when the lock angle is 0).
+        let shank_vec = |leg: Leg, a: f64| {
+            if leg == Leg::One && lock != 0.0 {
+                [a * lock.sin(), -a * lock.cos()]
+            } else {
+                down(a)
+            }
+        };
         let mut chains: [Option<Chain>; 16] = [None; 16];
         chains[Point::Hip.slot()] = Some(Chain::new(&[]));
         if let Some(i3) = coords.theta3 {
@@ -382,10 +405,11 @@ impl Walker {
             let it = coords.thigh(leg);
             let is = coords.shank(leg);
             let thigh = (it, down(p.thigh.length));
-            let shank = (is, down(p.shank.length));
+            let shank = (is, shank_vec(leg, p.shank.length));
             chains[Point::Thigh(leg).slot()] = Some(Chain::new(&[(it, down(p.thigh.com))]));
             chains[Point::Knee(leg).slot()] = Some(Chain::new(&[thigh]));
-            chains[Point::Shank(leg).slot()] = Some(Chain::new(&[thigh, (is, down(p.shank.com))]));
+            chains[Point::Shank(leg).slot()] =
+                Some(Chain::new(&[thigh, (is, shank_vec(leg, p.shank.com))]));
             chains[Point::Ankle(leg).slot()] = Some(Chain::new(&[thigh, shank]));
             match coords.foot(leg) {
                 Some(f) => {
@@ -431,12 +455,19 @@ impl Walker {
             .iter()
             .filter_map(|pm| chains[pm.point.slot()].map(|c| (c, pm.mass)))
             .collect();
+        let rotors = [Leg::One, Leg::Two]
+            .iter()
+            .filter_map(|&leg| coords.foot(leg))
+            .filter(|_| p.foot.inertia > 0.0)
+            .map(|f| (f, p.foot.inertia))
+            .collect();
         Ok(Walker {
             params,
             coords,
             chains,
             masses,
             mass_chains,
+            rotors,
             gravity,
         })
     }
@@ -536,7 +567,29 @@ impl Walker {
                 }
             }
         }
+        self.add_rotor_inertia(out);
         Ok(())
+    }
+
+    /// The feet's own inertia `I_f e_f e_f^T` into the mass matrix `out` (n x n, row-major);
+    /// nothing with point-mass feet (MODEL.md 6b, variant 2).
+    #[inline]
+    fn add_rotor_inertia(&self, out: &mut [f64]) {
+        let n = self.coords.n;
+        for &(f, inertia) in &self.rotors {
+            out[f * n + f] += inertia;
+        }
+    }
+
+    /// The angle the shank of `leg` makes with the downward vertical is
+    /// `q[coords().shank(leg)] + shank_offset(leg)`: the knee-lock angle for the rigid stance
+    /// leg (bent at its lock, MODEL.md 6b variant 4), 0 for leg 2 (its shank angle is a
+    /// coordinate, or its thigh's without knees).
+    pub fn shank_offset(&self, leg: Leg) -> f64 {
+        match leg {
+            Leg::One => self.params.knee.lock_angle,
+            Leg::Two => 0.0,
+        }
     }
 
     /// The mass matrix `M_q` (eq. 8) as an nalgebra matrix.
@@ -613,6 +666,7 @@ impl Walker {
                 }
             }
         }
+        self.add_rotor_inertia(m_out);
         self.add_joint_torques(pose, qd, torques, f_out);
     }
 
@@ -641,7 +695,8 @@ impl Walker {
         }
     }
 
-    /// Kinetic energy `0.5 sum m |v|^2`, J (equal to `0.5 qdot^T M_q qdot`).
+    /// Kinetic energy `0.5 sum m |v|^2 + 0.5 sum I_f dtheta_f^2`, J (equal to
+    /// `0.5 qdot^T M_q qdot`; the second sum over feet with inertia).
     pub fn kinetic_energy(&self, q: &[f64], qd: &[f64]) -> Result<f64, ModelError> {
         self.check_len("q", q)?;
         self.check_len("qdot", qd)?;
@@ -650,6 +705,9 @@ impl Walker {
         for pm in &self.masses {
             let v = velocity_of(self.chain(pm.point)?, &pose, qd);
             e += 0.5 * pm.mass * (v[0] * v[0] + v[1] * v[1]);
+        }
+        for &(f, inertia) in &self.rotors {
+            e += 0.5 * inertia * qd[f] * qd[f];
         }
         Ok(e)
     }
@@ -682,10 +740,11 @@ impl Walker {
     }
 
     /// Ankle deflection `delta = theta_f - theta_s` of a leg (MODEL.md 3), rad; 0 without feet.
+    /// `theta_s` is the shank's angle, [`Walker::shank_offset`] included.
     pub fn ankle_deflection(&self, leg: Leg, q: &[f64]) -> Result<f64, ModelError> {
         self.check_len("q", q)?;
         Ok(match self.coords.foot(leg) {
-            Some(f) => q[f] - q[self.coords.shank(leg)],
+            Some(f) => q[f] - q[self.coords.shank(leg)] - self.shank_offset(leg),
             None => 0.0,
         })
     }
@@ -704,8 +763,9 @@ impl Walker {
         Ok([c[0] / m, c[1] / m])
     }
 
-    /// Angular momentum of all point masses about a fixed point `o`, kg m^2/s (positive
-    /// counterclockwise): `sum m (p - o) x v`.
+    /// Angular momentum of the walker about a fixed point `o`, kg m^2/s (positive
+    /// counterclockwise): `sum m (p - o) x v` over the point masses, plus `I_f dtheta_f` of
+    /// each foot with inertia.
     pub fn angular_momentum_about(
         &self,
         q: &[f64],
@@ -721,6 +781,9 @@ impl Walker {
             let p = position_of(chain, &pose);
             let v = velocity_of(chain, &pose, qd);
             h += pm.mass * ((p[0] - o[0]) * v[1] - (p[1] - o[1]) * v[0]);
+        }
+        for &(f, inertia) in &self.rotors {
+            h += inertia * qd[f];
         }
         Ok(h)
     }

@@ -127,6 +127,22 @@ pub enum ArrivalAnkle {
     Spring,
 }
 
+/// The swing knee at a touchdown of the swing foot from the air (MODEL.md 6b, variant 3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum HeelStrikeKnee {
+    /// A knee on its stop is latched (bilateral) for the impact and after it (MODEL.md 4: "a
+    /// knee that never left its stop counts as latched at heel-strike"; the default).
+    #[default]
+    Latched,
+    /// A knee on its stop enters the impact as a unilateral row (`knee2.lock`), checked by
+    /// the impulse rule like a contact: released if its impulse would have to pull (the
+    /// impact flexes the knee), the knee then free; latched after the impact if it holds. A
+    /// knee still free at the foot-strike is a shank release (the leg swap needs the new
+    /// stance leg rigid). Not MODEL.md's default.
+    Unilateral,
+}
+
 /// Where a Poincare section is taken (MODEL.md 7).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
@@ -213,6 +229,9 @@ pub struct SimOptions {
     pub arming: Arming,
     /// The arriving foot's ankle during its touchdown impact. Default `rigid` (MODEL.md 6).
     pub arrival_ankle: ArrivalAnkle,
+    /// The swing knee at a touchdown from the air: `latched` (default) or `unilateral`
+    /// (MODEL.md 6b, variant 3; [`HeelStrikeKnee`]).
+    pub heel_strike_knee: HeelStrikeKnee,
     /// Touchdown rule; `None` picks by topology (descend with knees, emerge without).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub touchdown: Option<TouchdownRule>,
@@ -237,6 +256,7 @@ impl Default for SimOptions {
             touchdown: None,
             arming: Arming::default(),
             arrival_ankle: ArrivalAnkle::default(),
+            heel_strike_knee: HeelStrikeKnee::default(),
             sample_dt: 0.0,
         }
     }

@@ -24,7 +24,7 @@ use biped_model::{
     Constraint, ConstraintSet, Leg, ModelError, Point, RowId, Stabilization, Walker, Workspace,
 };
 
-use crate::config::{Arming, ArrivalAnkle, HipSchedule};
+use crate::config::{Arming, ArrivalAnkle, HeelStrikeKnee, HipSchedule};
 use crate::hybrid::{
     contact_points, release, touch, AnkleMode, ContactKind, FootContact, FootPoint, HybridState,
     KneeState,
@@ -251,7 +251,7 @@ pub fn reset_foot(walker: &Walker, state: &mut FullState, leg: Leg) -> Option<f6
     let change = c.foot(leg).map(|f| {
         let before = mechanical_energy(walker, state);
         let s = c.shank(leg);
-        state.q[f] = state.q[s];
+        state.q[f] = state.q[s] + walker.shank_offset(leg);
         state.qd[f] = state.qd[s];
         mechanical_energy(walker, state) - before
     });
@@ -363,6 +363,8 @@ pub fn settle_into(
 pub struct TouchdownOptions {
     /// The arriving ankle during the impact (`sim.arrival_ankle`).
     pub arrival_ankle: ArrivalAnkle,
+    /// The swing knee at a touchdown from the air (`sim.heel_strike_knee`).
+    pub heel_strike_knee: HeelStrikeKnee,
     /// An impulse counts as negative below `-tol_impulse`, N s.
     pub tol_impulse: f64,
 }
@@ -399,8 +401,10 @@ pub struct TouchdownImpact {
 
 /// The contacts right after `pt` of `leg` touches down at `q` from `pre`, before the impulse:
 /// the contact made ([`touch`], anchored on the ground under the point), the swing knee latched
-/// if the swing foot arrives from the air with the knee on its stop, and the arriving ankle
-/// rigid or not (`arrival_ankle`, MODEL.md 6 and 6b variant 1).
+/// if the swing foot arrives from the air with the knee on its stop (or, under
+/// [`HeelStrikeKnee::Unilateral`], left on its unilateral stop for the impulse, MODEL.md 6b
+/// variant 3), and the arriving ankle rigid or not (`arrival_ankle`, MODEL.md 6 and 6b
+/// variant 1).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Arrival {
     /// The hybrid state with the new contact.
@@ -410,6 +414,21 @@ pub struct Arrival {
     /// The swing foot arrived from the air with its knee flexed (a shank release, if the
     /// touchdown is an impact).
     pub knee_free: bool,
+    /// The swing knee enters the impact on its unilateral stop (`heel_strike_knee =
+    /// "unilateral"`): the impulse rule may release it (the impact flexes the knee); if the
+    /// impact leaves it on its stop, [`Arrival::latch_knee`] latches it.
+    pub knee_on_stop: bool,
+}
+
+impl Arrival {
+    /// After the impact: a swing knee that entered it on its unilateral stop
+    /// ([`Arrival::knee_on_stop`]) and was not released is latched, as under the default
+    /// `latched` rule; a released one stays free. Nothing otherwise.
+    pub fn latch_knee(&self, post: &mut HybridState) {
+        if self.knee_on_stop && post.knee == KneeState::Stop {
+            post.knee = KneeState::Latched;
+        }
+    }
 }
 
 /// See [`Arrival`].
@@ -420,6 +439,7 @@ pub fn arrival(
     leg: Leg,
     pt: FootPoint,
     arrival_ankle: ArrivalAnkle,
+    heel_strike_knee: HeelStrikeKnee,
 ) -> Result<Arrival, ModelError> {
     let w = walker;
     let i = leg.index();
@@ -435,7 +455,10 @@ pub fn arrival(
     // ground), which is no impact at all (MODEL.md 6), whatever the knee does.
     let swing_arrives = leg == Leg::Two && from_air && knees;
     let knee_free = swing_arrives && h.knee == KneeState::Free;
-    if swing_arrives && h.knee == KneeState::Stop {
+    let knee_on_stop = swing_arrives
+        && h.knee == KneeState::Stop
+        && heel_strike_knee == HeelStrikeKnee::Unilateral;
+    if swing_arrives && h.knee == KneeState::Stop && !knee_on_stop {
         h.knee = KneeState::Latched;
     }
     let other_flat = matches!(h.contact[1 - i], FootContact::Flat { .. });
@@ -450,6 +473,7 @@ pub fn arrival(
         hybrid: h,
         rigid_ankle,
         knee_free,
+        knee_on_stop,
     })
 }
 
@@ -480,11 +504,21 @@ pub fn touchdown(
             return Ok(Touchdown::Scuff);
         }
     }
+    let arr = arrival(
+        w,
+        &pre,
+        q,
+        leg,
+        pt,
+        opts.arrival_ankle,
+        opts.heel_strike_knee,
+    )?;
     let Arrival {
         hybrid: h,
         rigid_ankle,
         knee_free,
-    } = arrival(w, &pre, q, leg, pt, opts.arrival_ankle)?;
+        ..
+    } = arr;
     let kinetic_before = w.kinetic_energy(q, &state.qd)?;
     let impact = ImpactOptions {
         post: PostImpactSet::ImpulseRule,
@@ -498,11 +532,17 @@ pub fn touchdown(
     if knee_free {
         return Ok(Touchdown::ShankRelease);
     }
+    arr.latch_knee(&mut outcome.hybrid);
     let foot_strike = leg == Leg::Two
         && matches!(
             outcome.hybrid.contact[1],
             FootContact::Flat { .. } | FootContact::Point { .. }
         );
+    if foot_strike && w.coords().theta2s.is_some() && outcome.hybrid.knee != KneeState::Latched {
+        // Only under `heel_strike_knee = "unilateral"` (the default latches the knee at every
+        // touchdown from the air): the leg swap needs the new stance leg rigid at its lock.
+        return Ok(Touchdown::ShankRelease);
+    }
     if from_air && w.coords().foot(leg).is_some() {
         // The arriving ankle was rigid for the impact; from now on it is a spring (mode 1).
         outcome.hybrid.ankle[i] = AnkleMode::Loading;
@@ -546,15 +586,18 @@ pub fn apply_released(
 }
 
 /// The leg swap at foot-strike (MODEL.md 6): leg 2 becomes the rigid stance leg, leg 1 the
-/// swing leg with its knee on the stop; feet and ankle modes go with their legs.
+/// swing leg with its knee on the stop; feet and ankle modes go with their legs. With a
+/// knee-lock angle (MODEL.md 6b variant 4) both legs are bent at it: the new swing shank is at
+/// the old stance thigh's angle plus the lock angle.
 pub fn swap_legs(walker: &Walker, state: &mut FullState) {
     let c = *walker.coords();
-    for v in [&mut state.q, &mut state.qd] {
+    let lock = walker.params().knee.lock_angle;
+    for (v, offset) in [(&mut state.q, lock), (&mut state.qd, 0.0)] {
         let (t1, t2) = (v[c.theta1], v[c.theta2]);
         v[c.theta1] = t2;
         v[c.theta2] = t1;
         if let Some(i) = c.theta2s {
-            v[i] = t1;
+            v[i] = if offset != 0.0 { t1 + offset } else { t1 };
         }
         if let (Some(a), Some(b)) = (c.theta1f, c.theta2f) {
             v.swap(a, b);

@@ -133,7 +133,7 @@ pub fn ankle_torques(walker: &Walker, h: &HybridState, q: &[f64], hip: f64) -> J
     let mut ankle = [0.0; 2];
     for leg in [Leg::One, Leg::Two] {
         if let Some(f) = c.foot(leg) {
-            let delta = q[f] - q[c.shank(leg)];
+            let delta = q[f] - q[c.shank(leg)] - walker.shank_offset(leg);
             ankle[leg.index()] = h.ankle[leg.index()].torque(delta, a.k_a, a.k_b);
         }
     }
@@ -346,14 +346,20 @@ impl<'a> PhaseSystem<'a> {
                 GuardKind::Release { row, .. } | GuardKind::KneeRelease { row } => {
                     self.ws.multipliers()[row]
                 }
-                GuardKind::KneeLock => q[c.theta2s.unwrap_or(c.theta2)] - q[c.theta2],
+                GuardKind::KneeLock => {
+                    q[c.theta2s.unwrap_or(c.theta2)]
+                        - q[c.theta2]
+                        - self.walker.params().knee.lock_angle
+                }
                 GuardKind::Touchdown { leg, point } => height(self.walker, point.point(leg), q),
                 GuardKind::Arm => {
                     height_x(self.walker, Point::Ankle(Leg::Two), q)
                         - height_x(self.walker, Point::Ankle(Leg::One), q)
                         - ARM_MARGIN * self.walker.params().leg_length
                 }
-                GuardKind::AnkleSwitch { leg } => q[c.foot(leg).unwrap_or(0)] - q[c.shank(leg)],
+                GuardKind::AnkleSwitch { leg } => {
+                    q[c.foot(leg).unwrap_or(0)] - q[c.shank(leg)] - self.walker.shank_offset(leg)
+                }
                 GuardKind::Fall { leg, upper } => {
                     let th = q[c.thigh(leg)];
                     if upper {

@@ -18,6 +18,12 @@
 //! with the trailing toe fixed, `dtheta2` is dependent as well). `delta_off2, tau_off2` are
 //! the trailing ankle's mode-3 memory (MODEL.md 4, item 3): part of the state of the hybrid
 //! system. Dependent velocities solve `Phi_dep qdot_dep = -Phi_ind qdot_ind`.
+//!
+//! With a knee-lock angle `kappa_lock` (MODEL.md 6b, variant 4) both legs are bent at it: the
+//! stance shank is at `theta1 + kappa_lock`, the swing knee on its stop has
+//! `theta2s = theta2 + kappa_lock`, and a flat trailing foot has
+//! `theta2 = -theta1 - 2 phi`, `phi = atan2(l_s sin kappa_lock, l_t + l_s cos kappa_lock)` (both
+//! ankles at height 0: `l_t cos th + l_s cos(th + kappa_lock) = R cos(th + phi)`).
 
 use biped_model::{FeetKind, Leg, Point, Walker};
 use nalgebra::{DMatrix, DVector};
@@ -93,22 +99,36 @@ pub fn state_from_section(
         return Err(bad(StartError::PointFeetTrailing));
     }
     let l = p.leg_length;
+    let lock = p.knee.lock_angle;
+    let (lt, ls) = (p.thigh.length, p.shank.length);
+    // Hip height over an ankle on the ground of a leg at thigh angle `th`, bent at the lock.
+    let height = |th: f64| lt * th.cos() + ls * (th + lock).cos();
     let th1 = z[0];
     let th2 = match trailing {
+        ContactKind::Flat if lock != 0.0 => {
+            -th1 - 2.0 * (ls * lock.sin()).atan2(lt + ls * lock.cos())
+        }
         ContactKind::Flat => -th1,
         _ => z[1],
     };
     let n = walker.dof();
     let mut q = vec![0.0; n];
-    q[c.x_h] = -l * th1.sin();
-    q[c.y_h] = l * th1.cos();
+    if lock != 0.0 {
+        q[c.x_h] = -(lt * th1.sin() + ls * (th1 + lock).sin());
+        q[c.y_h] = height(th1);
+    } else {
+        q[c.x_h] = -l * th1.sin();
+        q[c.y_h] = l * th1.cos();
+    }
     q[c.theta1] = th1;
     q[c.theta2] = th2;
     if let Some(i) = c.theta3 {
         q[i] = 0.5 * (th1 + th2);
     }
+    // The swing shank's angle: its knee on the stop, at the lock angle.
+    let th2s = if lock != 0.0 { th2 + lock } else { th2 };
     if let Some(i) = c.theta2s {
-        q[i] = th2;
+        q[i] = th2s;
     }
     if let Some(i) = c.theta1f {
         q[i] = 0.0;
@@ -116,11 +136,15 @@ pub fn state_from_section(
     let mut ankle2 = AnkleMode::Locked;
     if let Some(i) = c.theta2f {
         q[i] = match trailing {
-            ContactKind::Air => th2,
+            ContactKind::Air => th2s,
             ContactKind::Flat => 0.0,
             _ => {
                 // toe2 at height 0: y_ankle2 + l_ft sin(theta2f) = 0.
-                let ya = l * (th1.cos() - th2.cos());
+                let ya = if lock != 0.0 {
+                    height(th1) - height(th2)
+                } else {
+                    l * (th1.cos() - th2.cos())
+                };
                 let s = -ya / p.foot.toe;
                 if s.abs() > 1.0 {
                     return Err(bad(StartError::ToeCannotReach { ankle_height: ya }));
@@ -139,7 +163,7 @@ pub fn state_from_section(
                 tau_off: t,
             };
         } else if trailing == ContactKind::Flat {
-            ankle2 = if q[i] - th2 > 0.0 {
+            ankle2 = if q[i] - th2s > 0.0 {
                 AnkleMode::Stiff
             } else {
                 AnkleMode::Loading

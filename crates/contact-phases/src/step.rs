@@ -292,6 +292,7 @@ impl<'a> StepRun<'a> {
         let pre = self.st.hybrid;
         let opts = TouchdownOptions {
             arrival_ankle: sim.config.sim.arrival_ankle,
+            heel_strike_knee: sim.config.sim.heel_strike_knee,
             tol_impulse: sim.tol_impulse,
         };
         let hit = match touchdown(w, &self.st, leg, pt, &opts, &mut self.ws)? {

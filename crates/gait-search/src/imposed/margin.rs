@@ -307,7 +307,8 @@ impl ImposedWalker {
                             }
                         }
                         KneeState::Free => {
-                            record(Quantity::KneeFlexion, st.q[c.theta2] - st.q[i2s])
+                            let lock = w.params().knee.lock_angle;
+                            record(Quantity::KneeFlexion, st.q[c.theta2] - st.q[i2s] + lock)
                         }
                         KneeState::Latched => {}
                     }

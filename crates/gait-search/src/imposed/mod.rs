@@ -491,7 +491,7 @@ impl ImposedWalker {
             Transition::Impact(imp) => match imp.kind {
                 ImpactKind::KneeLock => {
                     let c = w.coords();
-                    s.q[c.theta2s.unwrap_or(c.theta2)] - s.q[c.theta2]
+                    s.q[c.theta2s.unwrap_or(c.theta2)] - s.q[c.theta2] - w.params().knee.lock_angle
                 }
                 ImpactKind::Touchdown { leg, point } => w.position(point.point(leg), &s.q)?[1] / l,
             },
@@ -506,6 +506,7 @@ impl ImposedWalker {
             Transition::Impact(imp) => {
                 let pre = s.hybrid;
                 let mut h = pre;
+                let mut arr = None;
                 let (arriving, mut rigid, from_air) = match imp.kind {
                     ImpactKind::KneeLock => {
                         h.knee = KneeState::Latched;
@@ -513,9 +514,18 @@ impl ImposedWalker {
                     }
                     ImpactKind::Touchdown { leg, point } => {
                         let from_air = pre.contact[leg.index()] == FootContact::Air;
-                        let arr = arrival(w, &pre, &s.q, leg, point, cfg.sim.arrival_ankle)?;
-                        h = arr.hybrid;
-                        let rigid = arr.rigid_ankle;
+                        let a = arrival(
+                            w,
+                            &pre,
+                            &s.q,
+                            leg,
+                            point,
+                            cfg.sim.arrival_ankle,
+                            cfg.sim.heel_strike_knee,
+                        )?;
+                        h = a.hybrid;
+                        let rigid = a.rigid_ankle;
+                        arr = Some(a);
                         (Some((leg, point)), rigid, from_air)
                     }
                 };
@@ -547,6 +557,9 @@ impl ImposedWalker {
                 )?;
                 s.qd = out.qd;
                 s.hybrid = out.hybrid;
+                if let Some(a) = &arr {
+                    a.latch_knee(&mut s.hybrid);
+                }
                 if let Some((tr, _)) = trace.as_mut() {
                     tr.impact = Some(TracedImpact {
                         impulses: out.impulses.clone(),
