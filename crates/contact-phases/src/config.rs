@@ -131,15 +131,18 @@ pub enum ArrivalAnkle {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
 pub enum HeelStrikeKnee {
-    /// A knee on its stop is latched (bilateral) for the impact and after it (MODEL.md 4: "a
-    /// knee that never left its stop counts as latched at heel-strike"; the default).
+    /// The knee, latched by the knee lock C or never off its stop, is latched (bilateral) for
+    /// the impact and after it (MODEL.md 4: "a knee that never left its stop counts as latched
+    /// at heel-strike"; the default).
     #[default]
     Latched,
-    /// A knee on its stop enters the impact as a unilateral row (`knee2.lock`), checked by
-    /// the impulse rule like a contact: released if its impulse would have to pull (the
-    /// impact flexes the knee), the knee then free; latched after the impact if it holds. A
-    /// knee still free at the foot-strike is a shank release (the leg swap needs the new
-    /// stance leg rigid). Not MODEL.md's default.
+    /// The knee, latched by C or on its stop, enters the impact on its unilateral stop: the
+    /// `knee2.lock` row is checked by the impulse rule like a contact row, and released if
+    /// its impulse would have to pull the shank forward (the impact flexes the knee; the knee
+    /// is then free, and the knee lock C can latch it again); latched after the impact if it
+    /// holds. A knee still free at the foot-strike is a shank release (the leg swap needs the
+    /// new stance leg rigid at its lock). A knee already free before the touchdown is a shank
+    /// release under either rule. Not MODEL.md's default.
     Unilateral,
 }
 

@@ -402,8 +402,8 @@ pub struct TouchdownImpact {
 /// The contacts right after `pt` of `leg` touches down at `q` from `pre`, before the impulse:
 /// the contact made ([`touch`], anchored on the ground under the point), the swing knee latched
 /// if the swing foot arrives from the air with the knee on its stop (or, under
-/// [`HeelStrikeKnee::Unilateral`], left on its unilateral stop for the impulse, MODEL.md 6b
-/// variant 3), and the arriving ankle rigid or not (`arrival_ankle`, MODEL.md 6 and 6b
+/// [`HeelStrikeKnee::Unilateral`], the knee on its stop or latched by C put on its unilateral
+/// stop for the impulse, MODEL.md 6b variant 3), and the arriving ankle rigid or not (`arrival_ankle`, MODEL.md 6 and 6b
 /// variant 1).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Arrival {
@@ -455,10 +455,13 @@ pub fn arrival(
     // ground), which is no impact at all (MODEL.md 6), whatever the knee does.
     let swing_arrives = leg == Leg::Two && from_air && knees;
     let knee_free = swing_arrives && h.knee == KneeState::Free;
-    let knee_on_stop = swing_arrives
-        && h.knee == KneeState::Stop
-        && heel_strike_knee == HeelStrikeKnee::Unilateral;
-    if swing_arrives && h.knee == KneeState::Stop && !knee_on_stop {
+    // The knee, latched by C or still on its stop, enters the impact latched (the default)
+    // or on its unilateral stop (MODEL.md 6b variant 3).
+    let knee_on_stop =
+        swing_arrives && !knee_free && heel_strike_knee == HeelStrikeKnee::Unilateral;
+    if knee_on_stop {
+        h.knee = KneeState::Stop;
+    } else if swing_arrives && h.knee == KneeState::Stop {
         h.knee = KneeState::Latched;
     }
     let other_flat = matches!(h.contact[1 - i], FootContact::Flat { .. });
