@@ -361,6 +361,9 @@ pub struct JointTorques {
     /// Extra knee torque on leg 2's shank, reaction on its thigh, N m (added to the knee
     /// spring and damper of the parameters).
     pub knee: f64,
+    /// An external force on one point, ground frame, N (a compliant ground contact: the heel
+    /// pad of MODEL.md 6b variant 5); its generalized force is `T_p^T F`. `None` by default.
+    pub point_force: Option<(Point, [f64; 2])>,
 }
 
 /// A planar point-mass walker: validated parameters with the precomputed chain of every point.
@@ -671,6 +674,13 @@ impl Walker {
     }
 
     fn add_joint_torques(&self, pose: &Pose, qd: &[f64], torques: &JointTorques, out: &mut [f64]) {
+        if let Some((p, f)) = torques.point_force {
+            if let Some(chain) = &self.chains[p.slot()] {
+                for &(i, a) in jacobian_of(chain, pose).columns() {
+                    out[i] += a[0] * f[0] + a[1] * f[1];
+                }
+            }
+        }
         let q = &pose.q;
         let c = &self.coords;
         let mut torque = |on: usize, reaction: usize, tau: f64| {

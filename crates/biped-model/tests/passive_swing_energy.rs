@@ -29,6 +29,7 @@ impl Swing {
             hip: 0.0,
             ankle: [-K * delta, 0.0],
             knee: 0.0,
+            point_force: None,
         }
     }
     fn energy(&self, y: &[f64]) -> f64 {

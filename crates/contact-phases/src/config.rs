@@ -146,6 +146,97 @@ pub enum HeelStrikeKnee {
     Unilateral,
 }
 
+/// A compliant heel pad at the swing heel's touchdown (MODEL.md 6b, variant 5): `[sim]
+/// heel_pad = { stiffness = 1e6, damping = 5.0, friction = 1.0 }`. Absent (the default), the
+/// touchdown is the rigid impact of eq. (15).
+///
+/// From the instant the armed swing heel reaches the ground from the air, it is held by a
+/// Hunt-Crossley spring-damper instead of an impact: with the penetration `d = -y_heel > 0`,
+/// `F_n = k d^1.5 (1 + c dd/dt)` (clipped at 0: a pad never pulls), and Coulomb friction
+/// regularized, `F_t = -mu F_n v_t / sqrt(v_t^2 + v_s^2)` (`v_t` the heel's sliding speed,
+/// `v_s` = `slip_speed`): a smooth law the integrator resolves, which slides at any speed well
+/// above `v_s` with `|F_t| = mu F_n` and creeps at a speed of order `v_s` under a tangential
+/// load below `mu F_n`. This relaxes the paper's no-slip assumption (3) for the touchdown only.
+/// The arriving ankle during the pad phase is as in the rigid impact (`sim.arrival_ankle`):
+/// rigid, the foot stays locked to its shank; a spring, the ankle law acts in mode 1 from the
+/// first contact. The trailing foot's contact forces come from the KKT solve throughout, so a
+/// trailing contact can be released by its force during the pad phase.
+///
+/// **Settled**: the pad phase ends when the heel is loaded (`d > 0`) and at rest, i.e. its
+/// speed `|v_heel|` falls through `settle_speed`. Then the rigid contact takes over: the
+/// configuration is projected onto the heel constraint (heel at height 0, its x kept; the
+/// energy this changes is the pad's), and the touchdown is resolved as the rigid impact of
+/// the small velocity left (the impulse rule, the knee and ankle rules of the rigid touchdown),
+/// labelled F, G as the rigid heel-strike. If the heel leaves the pad first (`d` back to 0),
+/// it is in the air again (the foot relocked to its shank if its ankle was a spring), and the
+/// next crossing starts another pad phase. A toe touchdown during the pad phase first hands
+/// the heel over to the rigid contact, then strikes. The pad phase is a continuous phase
+/// labelled with the heel-strike it replaces (F, G). The pad's work (`integral F . v_heel dt`,
+/// dissipation and the elastic energy left at the hand-over) and the hand-over projection are
+/// booked in the ledger's `pad` term. In the limit of a stiff pad the post-touchdown velocities
+/// tend to the rigid impact's (`tests/heel_pad.rs`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HeelPad {
+    /// Hunt-Crossley stiffness `k`, N/m^1.5 (positive, at most 1e12).
+    pub stiffness: f64,
+    /// Hunt-Crossley damping `c`, s/m (non-negative, at most 1e4): the restitution of a
+    /// collision at speed `v` is about `1 - 2 c v / 3` for small `c v`; `c v >> 1` is
+    /// nearly inelastic.
+    pub damping: f64,
+    /// Coulomb friction coefficient `mu` at the heel (non-negative, at most 1e3).
+    pub friction: f64,
+    /// The heel speed below which the loaded heel is at rest and the rigid contact takes
+    /// over, m/s. Default 1e-3.
+    #[serde(default = "default_settle_speed")]
+    pub settle_speed: f64,
+    /// The regularization speed `v_s` of the friction law, m/s. Default 1e-4.
+    #[serde(default = "default_slip_speed")]
+    pub slip_speed: f64,
+}
+
+fn default_settle_speed() -> f64 {
+    1e-3
+}
+
+fn default_slip_speed() -> f64 {
+    1e-4
+}
+
+impl HeelPad {
+    /// The pad's force on the heel at height `y` with velocity `v` (ground frame), N:
+    /// `(F_t, F_n)` of the law above; zero when the heel is not under the ground.
+    pub fn force(&self, y: f64, v: [f64; 2]) -> [f64; 2] {
+        let d = -y;
+        if d <= 0.0 {
+            return [0.0, 0.0];
+        }
+        let fn_ = (self.stiffness * d * d.sqrt() * (1.0 - self.damping * v[1])).max(0.0);
+        let ft = -self.friction * fn_ * v[0] / (v[0] * v[0] + self.slip_speed.powi(2)).sqrt();
+        [ft, fn_]
+    }
+
+    fn validate(&self) -> Result<(), PhaseError> {
+        let checks: [(&'static str, f64, f64, f64); 5] = [
+            ("sim.heel_pad.stiffness", self.stiffness, f64::MIN_POSITIVE, 1e12),
+            ("sim.heel_pad.damping", self.damping, 0.0, 1e4),
+            ("sim.heel_pad.friction", self.friction, 0.0, 1e3),
+            ("sim.heel_pad.settle_speed", self.settle_speed, 1e-9, 1.0),
+            ("sim.heel_pad.slip_speed", self.slip_speed, 1e-9, 1.0),
+        ];
+        for (field, v, lo, hi) in checks {
+            if !(v.is_finite() && v >= lo && v <= hi) {
+                return Err(PhaseError::invalid(
+                    field,
+                    v,
+                    &format!("must lie in [{lo:e}, {hi:e}]"),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
 /// Where a Poincare section is taken (MODEL.md 7).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
@@ -235,6 +326,10 @@ pub struct SimOptions {
     /// The swing knee at a touchdown from the air: `latched` (default) or `unilateral`
     /// (MODEL.md 6b, variant 3; [`HeelStrikeKnee`]).
     pub heel_strike_knee: HeelStrikeKnee,
+    /// A compliant heel pad at the swing heel's touchdown (MODEL.md 6b, variant 5;
+    /// [`HeelPad`]). Default none: the rigid impact.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub heel_pad: Option<HeelPad>,
     /// Touchdown rule; `None` picks by topology (descend with knees, emerge without).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub touchdown: Option<TouchdownRule>,
@@ -260,6 +355,7 @@ impl Default for SimOptions {
             arming: Arming::default(),
             arrival_ankle: ArrivalAnkle::default(),
             heel_strike_knee: HeelStrikeKnee::default(),
+            heel_pad: None,
             sample_dt: 0.0,
         }
     }
@@ -396,6 +492,9 @@ impl SimOptions {
                 "must be at least 1",
             ));
         }
+        if let Some(pad) = &self.heel_pad {
+            pad.validate()?;
+        }
         Ok(())
     }
 
@@ -523,6 +622,13 @@ impl WalkerConfig {
             ));
         }
         let point = self.walker.topology.feet == FeetKind::Point;
+        if let (true, Some(pad)) = (point, &self.sim.heel_pad) {
+            return Err(PhaseError::invalid(
+                "sim.heel_pad.stiffness",
+                pad.stiffness,
+                "a heel pad needs flat feet (point feet have no heel)",
+            ));
+        }
         let ok = match self.start.trailing {
             ContactKind::Air => true,
             ContactKind::Toe | ContactKind::Flat => !point,

@@ -31,6 +31,12 @@ pub enum EventKind {
     Arm,
     /// `ankle-mode2 foot1`: a flat foot's ankle law switched to mode 2 (stiff).
     AnkleStiff(Leg),
+    /// `pad-contact heel2`: the swing heel reached the ground on its compliant pad
+    /// (`sim.heel_pad`, MODEL.md 6b variant 5): the pad phase begins. Its end is either the
+    /// rigid contact taking over (`touchdown heel2`, labelled F or G) or `pad-left`.
+    PadContact(Point),
+    /// `pad-left heel2`: the heel left its pad before settling (a bounce): in the air again.
+    PadLeft(Point),
 }
 
 impl EventKind {
@@ -67,6 +73,8 @@ impl fmt::Display for EventKind {
             EventKind::FootStrike(p) => format!("foot-strike {}", p.name()),
             EventKind::Arm => "arm".to_string(),
             EventKind::AnkleStiff(leg) => format!("ankle-mode2 foot{}", leg.number()),
+            EventKind::PadContact(p) => format!("pad-contact {}", p.name()),
+            EventKind::PadLeft(p) => format!("pad-left {}", p.name()),
         };
         f.pad(&text)
     }
@@ -81,7 +89,7 @@ impl PartialEq<&str> for EventKind {
 
 /// A text that is not an event kind `biped simulate` prints.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("event kind `{text}`: not one of `release P`, `touchdown P`, `foot-strike P`, `scuff P ..`, `knee-release`, `knee-lock`, `arm`, `ankle-mode2 footN`, `start: force check`")]
+#[error("event kind `{text}`: not one of `release P`, `touchdown P`, `foot-strike P`, `scuff P ..`, `knee-release`, `knee-lock`, `arm`, `ankle-mode2 footN`, `start: force check`, `pad-contact P`, `pad-left P`")]
 pub struct EventKindError {
     /// The text given.
     pub text: String,
@@ -114,7 +122,9 @@ impl FromStr for EventKind {
         if let Some(k) = fixed {
             return Ok(k);
         }
-        let with_point: [(&str, &str, PointEvent); 5] = [
+        let with_point: [(&str, &str, PointEvent); 7] = [
+            ("pad-contact ", "", EventKind::PadContact),
+            ("pad-left ", "", EventKind::PadLeft),
             ("touchdown ", GRAZE, EventKind::Graze),
             ("scuff ", SCUFF, EventKind::Scuff),
             ("release ", "", EventKind::Release),
@@ -160,6 +170,8 @@ mod tests {
                     EventKind::Graze(p),
                     EventKind::Scuff(p),
                     EventKind::FootStrike(p),
+                    EventKind::PadContact(p),
+                    EventKind::PadLeft(p),
                 ]);
             }
         }

@@ -31,7 +31,7 @@ use crate::hybrid::{
 };
 use crate::label::{PaperLabel, PhaseLabel};
 use crate::metrics::energies;
-use crate::phase_system::{ankle_torques, hip_torque, ARM_MARGIN};
+use crate::phase_system::{ankle_torques, hip_torque, PadContext, ARM_MARGIN};
 use crate::section::FullState;
 
 /// A unilateral constraint that the impulse or force check may release.
@@ -327,14 +327,37 @@ pub fn settle_into(
     ws: &mut Workspace,
     out: &mut Settled,
 ) -> Result<(), ModelError> {
+    settle_on_pad_into(walker, schedule, state, None, tol_force, ws, out)
+}
+
+/// [`settle_into`] with the swing heel on its pad (`pad`: its force in the KKT solve, the
+/// pad phase's constraint set; MODEL.md 6b variant 5), or without (`None`: the same).
+pub fn settle_on_pad_into(
+    walker: &Walker,
+    schedule: &HipSchedule,
+    state: &mut FullState,
+    pad: Option<&PadContext>,
+    tol_force: f64,
+    ws: &mut Workspace,
+    out: &mut Settled,
+) -> Result<(), ModelError> {
     let w = walker;
     out.released.clear();
     out.foot_resets.clear();
     out.violation = None;
     for _ in 0..8 {
         let h = state.hybrid;
-        let set = h.constraints(w)?;
-        let tq = ankle_torques(w, &h, &state.q, hip_torque(w, schedule, &h));
+        let hip = match pad {
+            None => hip_torque(w, schedule, &h),
+            Some(p) => p.hip_torque(w, schedule, &h),
+        };
+        let (set, tq) = match pad {
+            None => (h.constraints(w)?, ankle_torques(w, &h, &state.q, hip)),
+            Some(p) => (
+                p.constraints(w, &h)?,
+                p.torques(w, &h, &state.q, &state.qd, hip),
+            ),
+        };
         w.kkt_solve_into(&state.q, &state.qd, &tq, &set, Stabilization::default(), ws)?;
         match worst_unilateral(&h, &set, ws.multipliers(), tol_force) {
             Some(u) => {

@@ -43,6 +43,7 @@ pub fn ledger(
         w_damping: w[W_DAMP],
         impacts,
         foot_resets,
+        pad: 0.0,
         residual: 0.0,
     };
     l.residual = l.d_kinetic + l.d_potential + l.d_spring
@@ -80,6 +81,8 @@ pub(crate) struct StepMetrics {
     pub impacts: f64,
     /// Sum of the foot resets' energy changes, J.
     pub foot_resets: f64,
+    /// The heel pad's work and hand-over energy, J (the ledger's `pad`).
+    pub pad: f64,
     /// Largest complementarity violation.
     pub violation: f64,
     /// Largest `|F_t| / F_n`.
@@ -115,6 +118,7 @@ impl StepMetrics {
             e0,
             impacts: 0.0,
             foot_resets: 0.0,
+            pad: 0.0,
             violation: 0.0,
             friction: 0.0,
             scuff: 0.0,
@@ -130,6 +134,7 @@ impl StepMetrics {
         let n = w.dof();
         let q = &y[..n];
         let h: HybridState = *sys.hybrid();
+        let on_pad = sys.pad().is_some();
         for leg in [Leg::One, Leg::Two] {
             if h.contact[leg.index()] == FootContact::Air {
                 let pts: &[Point] = if w.params().topology.feet == FeetKind::Flat {
@@ -138,6 +143,9 @@ impl StepMetrics {
                     &[Point::Foot(leg)]
                 };
                 for &p in pts {
+                    if on_pad && p == Point::Heel(Leg::Two) {
+                        continue; // in contact with its pad, not scuffing
+                    }
                     let y = height(w, p, q);
                     if y < 0.0 {
                         self.scuff = self.scuff.max(-y);
@@ -182,7 +190,11 @@ impl StepMetrics {
     ) -> StepRecord {
         let p = walker.params();
         let step_time = end.t_end - end.t0;
-        let ledger = ledger(self.e0, end.e1, &self.w, self.impacts, self.foot_resets);
+        let mut ledger = ledger(self.e0, end.e1, &self.w, self.impacts, self.foot_resets);
+        if self.pad != 0.0 {
+            ledger.pad = self.pad;
+            ledger.residual -= self.pad;
+        }
         let e_hip = self.w[W_HIP_ABS];
         let e_ankle = self.w[W_ANKLE] + self.w[W_ANKLE + 1];
         let step_length = end.step_length;

@@ -19,16 +19,20 @@
 //! - the arming itself; a flat foot's ankle deflection rising through 0 in mode 1 (mode 2);
 //! - failures: leg angle out of range, kinetic energy below the stop threshold.
 //!
+//! With a heel pad in contact ([`PadContext`], MODEL.md 6b variant 5) the pad's force on the
+//! swing heel is an external force of the KKT solve, its work a sixth integral `W[5]`, and the
+//! guards include the pad's settling and the heel leaving it (the heel's touchdown guard is off).
+//!
 //! The force guards need the KKT solve: they are evaluated at the integrator's step ends only
 //! (`unsampled`); the position-level ones also at interior samples.
 
 use biped_model::{
-    ConstraintSet, FeetKind, JointTorques, Leg, ModelError, Point, RowId, Stabilization, Walker,
-    Workspace,
+    Constraint, ConstraintSet, FeetKind, JointTorques, Leg, ModelError, Point, RowId,
+    Stabilization, Walker, Workspace,
 };
 use integrators::{Direction, Guard, System};
 
-use crate::config::{Arming, HipSchedule, TouchdownRule};
+use crate::config::{Arming, HeelPad, HipSchedule, TouchdownRule};
 use crate::hybrid::{contact_points, AnkleMode, FootContact, FootPoint, HybridState, KneeState};
 
 /// The swing foot is armed once its ankle is `ARM_MARGIN * l` ahead of the stance ankle. For
@@ -49,6 +53,70 @@ pub const W_HIP_ABS: usize = 1;
 pub const W_ANKLE: usize = 2;
 /// Index in `W` of the dampers' work (<= 0), J.
 pub const W_DAMP: usize = 4;
+/// Index of the heel pad's work `integral F . v_heel dt`, J, in the state of a phase with a
+/// heel pad in contact (one integral more than [`WORK_INTEGRALS`]; MODEL.md 6b variant 5).
+pub const W_PAD: usize = WORK_INTEGRALS;
+
+/// A heel pad holding the swing heel during a phase (MODEL.md 6b, variant 5; see
+/// [`HeelPad`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PadContext {
+    /// The pad's law.
+    pub pad: HeelPad,
+    /// The arriving ankle is a spring during the pad phase: the swing foot is not locked to its
+    /// shank (its ankle law acts in the mode of the hybrid state, mode 1 from the contact).
+    pub spring_ankle: bool,
+}
+
+impl PadContext {
+    /// The constraint set of `h` during the pad phase: `h`'s, without the swing foot's lock to
+    /// its shank if the ankle is a spring.
+    pub fn constraints(&self, walker: &Walker, h: &HybridState) -> Result<ConstraintSet, ModelError> {
+        let set = h.constraints(walker)?;
+        if !self.spring_ankle {
+            return Ok(set);
+        }
+        let list: Vec<Constraint> = set
+            .constraints()
+            .iter()
+            .copied()
+            .filter(|c| *c != Constraint::FootLocked(Leg::Two))
+            .collect();
+        ConstraintSet::new(walker, &list)
+    }
+
+    /// The hip torque during the pad phase, N m: the schedule's value for the phase the
+    /// hand-over leads to (the swing heel down: H, I or J).
+    pub fn hip_torque(&self, walker: &Walker, schedule: &HipSchedule, h: &HybridState) -> f64 {
+        let mut down = *h;
+        down.contact[1] = FootContact::Heel { at: [0.0, 0.0] };
+        hip_torque(walker, schedule, &down)
+    }
+
+    /// The pad's force on the swing heel at `(q, qd)`, ground frame, N ([`HeelPad::force`]).
+    pub fn force(&self, walker: &Walker, q: &[f64], qd: &[f64]) -> [f64; 2] {
+        let p = Point::Heel(Leg::Two);
+        match (walker.position(p, q), walker.velocity(p, q, qd)) {
+            (Ok(at), Ok(v)) => self.pad.force(at[1], v),
+            _ => [f64::NAN, f64::NAN],
+        }
+    }
+
+    /// The joint torques of the phase of `h` ([`ankle_torques`]) with the pad's force on the
+    /// swing heel.
+    pub fn torques(
+        &self,
+        walker: &Walker,
+        h: &HybridState,
+        q: &[f64],
+        qd: &[f64],
+        hip: f64,
+    ) -> JointTorques {
+        let mut tq = ankle_torques(walker, h, q, hip);
+        tq.point_force = Some((Point::Heel(Leg::Two), self.force(walker, q, qd)));
+        tq
+    }
+}
 
 /// What a guard of a phase detects.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -92,6 +160,11 @@ pub enum GuardKind {
     },
     /// The kinetic energy falls below the stop threshold.
     Stopped,
+    /// The swing heel on its pad comes to rest: its speed falls through the pad's
+    /// `settle_speed` (MODEL.md 6b variant 5); the rigid contact takes over.
+    PadSettled,
+    /// The swing heel rises out of its pad (height up through 0) before settling.
+    PadLeft,
 }
 
 /// The options of a phase system that come from the configuration (`[sim]`).
@@ -123,6 +196,7 @@ pub struct PhaseSystem<'a> {
     error: Option<ModelError>,
     stop_energy: f64,
     fall: f64,
+    pad: Option<PadContext>,
 }
 
 /// The joint torques of a phase at `q`: the hip torque `hip`, N m, and each foot's ankle law in
@@ -141,6 +215,7 @@ pub fn ankle_torques(walker: &Walker, h: &HybridState, q: &[f64], hip: f64) -> J
         hip,
         ankle,
         knee: 0.0,
+        point_force: None,
     }
 }
 
@@ -260,7 +335,36 @@ impl<'a> PhaseSystem<'a> {
             error: None,
             stop_energy: opts.stop_energy,
             fall: opts.fall_angle,
+            pad: None,
         })
+    }
+
+    /// The same phase with the swing heel on its pad (MODEL.md 6b variant 5): the pad's force
+    /// on the heel in the KKT solve, its work integrated as `W[W_PAD]` (the state has one
+    /// integral more), the swing foot free of its shank if the ankle is a spring, the heel's
+    /// touchdown guard replaced by [`GuardKind::PadSettled`] and [`GuardKind::PadLeft`].
+    pub fn with_heel_pad(mut self, pad: PadContext) -> Result<Self, ModelError> {
+        self.set = pad.constraints(self.walker, &self.hybrid)?;
+        let heel = GuardKind::Touchdown {
+            leg: Leg::Two,
+            point: FootPoint::Heel,
+        };
+        if let Some(k) = self.kinds.iter().position(|g| *g == heel) {
+            self.kinds.remove(k);
+            self.guards.remove(k);
+        }
+        self.guards.push(Guard::terminal(Direction::Falling));
+        self.kinds.push(GuardKind::PadSettled);
+        self.guards.push(Guard::terminal(Direction::Rising));
+        self.kinds.push(GuardKind::PadLeft);
+        self.pad = Some(pad);
+        self.solved_at.clear();
+        Ok(self)
+    }
+
+    /// The heel pad of the phase, if the swing heel is on it.
+    pub fn pad(&self) -> Option<&PadContext> {
+        self.pad.as_ref()
     }
 
     /// The walker.
@@ -307,7 +411,13 @@ impl<'a> PhaseSystem<'a> {
             return Ok(());
         }
         self.solved_at.clear();
-        let tq = self.torques(&y[..n]);
+        let mut tq = self.torques(&y[..n]);
+        if let Some(pad) = &self.pad {
+            tq.point_force = Some((
+                Point::Heel(Leg::Two),
+                pad.force(self.walker, &y[..n], &y[n..2 * n]),
+            ));
+        }
         self.walker.kkt_solve_into(
             &y[..n],
             &y[n..2 * n],
@@ -371,6 +481,15 @@ impl<'a> PhaseSystem<'a> {
                 GuardKind::Stopped => {
                     self.walker.kinetic_energy(q, qd).unwrap_or(f64::NAN) - self.stop_energy
                 }
+                GuardKind::PadSettled => {
+                    let v = self
+                        .walker
+                        .velocity(Point::Heel(Leg::Two), q, qd)
+                        .unwrap_or([f64::NAN; 2]);
+                    let settle = self.pad.map_or(0.0, |p| p.pad.settle_speed);
+                    v[0].hypot(v[1]) - settle
+                }
+                GuardKind::PadLeft => height(self.walker, Point::Heel(Leg::Two), q),
             };
         }
     }
@@ -378,7 +497,7 @@ impl<'a> PhaseSystem<'a> {
 
 impl System for PhaseSystem<'_> {
     fn dim(&self) -> usize {
-        2 * self.walker.dof() + WORK_INTEGRALS
+        2 * self.walker.dof() + WORK_INTEGRALS + usize::from(self.pad.is_some())
     }
 
     fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) {
@@ -415,6 +534,14 @@ impl System for PhaseSystem<'_> {
             damp -= p.knee.damping * dk * dk;
         }
         w[W_DAMP] = damp;
+        if let Some(pad) = &self.pad {
+            let f = pad.force(self.walker, q, qd);
+            let v = self
+                .walker
+                .velocity(Point::Heel(Leg::Two), q, qd)
+                .unwrap_or([f64::NAN; 2]);
+            w[W_PAD] = f[0] * v[0] + f[1] * v[1];
+        }
     }
 
     fn guards(&self) -> &[Guard] {

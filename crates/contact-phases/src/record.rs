@@ -53,7 +53,7 @@ pub struct EventRecord {
 /// The energy ledger of one step (MODEL.md 7), J. With `E = kinetic + potential + knee spring`:
 ///
 /// `d_kinetic + d_potential + d_spring =
-///  w_hip + w_ankle[0] + w_ankle[1] + w_damping + impacts + foot_resets + residual`.
+///  w_hip + w_ankle[0] + w_ankle[1] + w_damping + impacts + foot_resets + pad + residual`.
 ///
 /// The ankle springs are booked as the work of their torques (their law has memory and is
 /// reset at lift-off).
@@ -75,8 +75,18 @@ pub struct Ledger {
     pub impacts: f64,
     /// Sum of the energy changes of the foot resets at lift-off.
     pub foot_resets: f64,
+    /// The heel pad's part (MODEL.md 6b variant 5, `sim.heel_pad`; <= 0 in practice): its
+    /// work `integral F . v_heel dt` over the pad phases (dissipation, and the elastic energy
+    /// left at the hand-over) plus the energy change of the hand-over's projection onto the
+    /// rigid heel contact. 0, and not written, without a pad.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub pad: f64,
     /// What is left: numerical error (integration, event location, projections).
     pub residual: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 /// Why a step failed (MODEL.md 6). An outcome of the physics, not an error of the program.

@@ -13,18 +13,20 @@ use std::ops::ControlFlow;
 use biped_model::{FeetKind, Leg, ModelError, Point, Stabilization, Workspace};
 use integrators::{Advance, Observer, Solver, SolverOptions, Stepper};
 
-use crate::config::SectionEvent;
+use crate::config::{ArrivalAnkle, HeelPad, SectionEvent};
 use crate::error::StepError;
 use crate::event::EventKind;
-use crate::hybrid::{AnkleMode, FootPoint, HybridState};
+use crate::hybrid::{AnkleMode, FootContact, FootPoint, HybridState, KneeState};
 use crate::impact::{
-    apply_released, knee_lock, release_unilateral, settle_into, touchdown, ImpactOutcome, Settled,
-    Touchdown, TouchdownOptions, Unilateral,
+    apply_released, arrival, impact_label, knee_lock, release_unilateral, reset_foot,
+    settle_on_pad_into, touchdown, ImpactOutcome, Settled, Touchdown, TouchdownOptions,
+    Unilateral,
 };
 use crate::label::{PaperLabel, PhaseLabel};
 use crate::metrics::{energies, StepEnd, StepMetrics};
 use crate::phase_system::{
-    ankle_torques, height_x, hip_torque, GuardKind, PhaseSystem, WORK_INTEGRALS,
+    ankle_torques, height, height_x, hip_torque, GuardKind, PadContext, PhaseSystem, ARM_MARGIN,
+    WORK_INTEGRALS,
 };
 use crate::record::{EventRecord, Failure, FailureKind, PhaseEntry, Sample, StepRecord};
 use crate::section::{section_from_state, FullState};
@@ -107,6 +109,11 @@ pub(crate) struct StepRun<'a> {
     pub(crate) stop_at: SectionEvent,
     stopped: Option<PhaseLabel>,
     end_energy: Option<(f64, f64, f64)>,
+    /// The swing heel on its pad (MODEL.md 6b variant 5), with the pad phase's label.
+    pad: Option<(PadContext, PhaseLabel)>,
+    /// The rigid contact taking over from the pad: the touchdown's impact gets no phase entry
+    /// of its own (the pad phase stands for it).
+    handover: bool,
 }
 
 fn point_name(leg: Leg, pt: FootPoint) -> String {
@@ -147,6 +154,8 @@ impl<'a> StepRun<'a> {
             stop_at: SectionEvent::FootStrike,
             stopped: None,
             end_energy: None,
+            pad: None,
+            handover: false,
         }
     }
 
@@ -181,7 +190,10 @@ impl<'a> StepRun<'a> {
     /// Close the open continuous phase and open the one of the current hybrid state if its
     /// label differs.
     fn relabel(&mut self) {
-        let label = self.st.hybrid.label(&self.sim.walker);
+        let label = match &self.pad {
+            Some((_, l)) => *l,
+            None => self.st.hybrid.label(&self.sim.walker),
+        };
         let t = self.rel_t();
         match &self.open {
             Some((l, _)) if *l == label => {}
@@ -247,10 +259,12 @@ impl<'a> StepRun<'a> {
     fn settle(&mut self) -> Result<Vec<Unilateral>, ModelError> {
         let sim = self.sim;
         let mut out = std::mem::take(&mut self.settled);
-        let res = settle_into(
+        let pad = self.pad.map(|(p, _)| p);
+        let res = settle_on_pad_into(
             &sim.walker,
             &sim.config.hip_torque,
             &mut self.st,
+            pad.as_ref(),
             sim.tol_force,
             &mut self.ws,
             &mut out,
@@ -290,6 +304,12 @@ impl<'a> StepRun<'a> {
         let sim = self.sim;
         let w = &sim.walker;
         let pre = self.st.hybrid;
+        if let Some(pad) = sim.config.sim.heel_pad {
+            let swing_heel = leg == Leg::Two && pt == FootPoint::Heel;
+            if swing_heel && pre.contact[1] == FootContact::Air && !self.handover {
+                return self.pad_contact(pad);
+            }
+        }
         let opts = TouchdownOptions {
             arrival_ankle: sim.config.sim.arrival_ankle,
             heel_strike_knee: sim.config.sim.heel_strike_knee,
@@ -376,7 +396,9 @@ impl<'a> StepRun<'a> {
         );
         self.book_resets(&resets);
         self.record_violation(out.violation);
-        self.push_impact(label);
+        if !self.handover {
+            self.push_impact(label);
+        }
         Ok(EventRecord {
             t: self.rel_t(),
             kind,
@@ -422,9 +444,117 @@ impl<'a> StepRun<'a> {
         crate::impact::swap_legs(&self.sim.walker, &mut self.st);
     }
 
+    /// The swing heel reaches the ground on its pad (MODEL.md 6b variant 5, [`HeelPad`]): the
+    /// pad phase begins (or, as for a rigid strike, a scuff or a shank release). The knee is
+    /// latched for it (the rigid touchdown's rule; `heel_strike_knee` applies at the hand-over),
+    /// the ankle is a spring in mode 1 if the arriving ankle is one (`sim.arrival_ankle`).
+    fn pad_contact(&mut self, pad: HeelPad) -> Result<bool, ModelError> {
+        let sim = self.sim;
+        let w = &sim.walker;
+        let heel = Point::Heel(Leg::Two);
+        let q = &self.st.q;
+        let ahead =
+            w.position(Point::Ankle(Leg::Two), q)?[0] - w.position(Point::Ankle(Leg::One), q)?[0];
+        if ahead < ARM_MARGIN * w.params().leg_length {
+            self.st.hybrid.armed = false;
+            self.events
+                .push(event(self.rel_t(), EventKind::Scuff(heel), vec![]));
+            return Ok(false);
+        }
+        let knees = w.coords().theta2s.is_some();
+        if knees && self.st.hybrid.knee == KneeState::Free {
+            self.fail(
+                FailureKind::ShankRelease,
+                "heel2 struck with the swing knee flexed",
+            );
+            return Ok(false);
+        }
+        if knees {
+            self.st.hybrid.knee = KneeState::Latched;
+        }
+        let trailing_flat = matches!(self.st.hybrid.contact[0], FootContact::Flat { .. });
+        let spring_ankle = w.coords().foot(Leg::Two).is_some()
+            && match sim.config.sim.arrival_ankle {
+                ArrivalAnkle::Rigid => false,
+                ArrivalAnkle::RigidUnlessTrailingFlat => trailing_flat,
+                ArrivalAnkle::Spring => true,
+            };
+        if spring_ankle {
+            self.st.hybrid.ankle[1] = AnkleMode::Loading;
+        }
+        let label = impact_label(&self.st.hybrid, Leg::Two, FootPoint::Heel, false);
+        self.pad = Some((PadContext { pad, spring_ankle }, label));
+        let released = self.settle()?;
+        self.events
+            .push(event(self.rel_t(), EventKind::PadContact(heel), released));
+        self.relabel();
+        Ok(false)
+    }
+
+    /// The heel on its pad has settled (or the toe strikes during the pad phase): the rigid
+    /// contact takes over. The configuration is projected onto the heel's contact (the energy
+    /// change booked as the pad's), then the touchdown is the rigid one ([`touchdown`]) with
+    /// the velocity left. Returns whether the step ended.
+    fn pad_handover(&mut self) -> Result<bool, ModelError> {
+        let Some((ctx, _)) = self.pad else {
+            return Ok(false);
+        };
+        let sim = self.sim;
+        let w = &sim.walker;
+        let sum = |e: (f64, f64, f64)| e.0 + e.1 + e.2;
+        let e0 = sum(energies(w, &self.st.q, &self.st.qd)?);
+        let o = &sim.config.sim;
+        let arr = arrival(
+            w,
+            &self.st.hybrid,
+            &self.st.q,
+            Leg::Two,
+            FootPoint::Heel,
+            o.arrival_ankle,
+            o.heel_strike_knee,
+        )?;
+        let set = arr.hybrid.constraints(w)?;
+        w.project_positions(&set, &mut self.st.q, 1e-12, 10, &mut self.ws)?;
+        self.m.pad += sum(energies(w, &self.st.q, &self.st.qd)?) - e0;
+        self.pad = None;
+        self.handover = true;
+        let ended = self.touchdown(Leg::Two, FootPoint::Heel);
+        self.handover = false;
+        let ended = ended?;
+        if ctx.spring_ankle && self.st.hybrid.contact[1] == FootContact::Air {
+            // A graze: the heel is in the air again, its foot locked to its shank.
+            if let Some(e) = reset_foot(w, &mut self.st, Leg::Two) {
+                self.m.foot_resets += e;
+            }
+            self.relabel();
+        }
+        Ok(ended)
+    }
+
+    /// The heel left its pad before settling: in the air again (its foot relocked to its
+    /// shank, the reset booked, if its ankle was a spring).
+    fn pad_left(&mut self) -> Result<(), ModelError> {
+        let Some((ctx, _)) = self.pad.take() else {
+            return Ok(());
+        };
+        if ctx.spring_ankle {
+            if let Some(e) = reset_foot(&self.sim.walker, &mut self.st, Leg::Two) {
+                self.m.foot_resets += e;
+            }
+        }
+        let released = self.settle()?;
+        let kind = EventKind::PadLeft(Point::Heel(Leg::Two));
+        self.events.push(event(self.rel_t(), kind, released));
+        self.relabel();
+        Ok(())
+    }
+
     fn project(&mut self) -> Result<(), ModelError> {
         let w = &self.sim.walker;
-        let set = self.st.hybrid.constraints(w)?;
+        let set = match &self.pad {
+            Some((p, _)) => p.constraints(w, &self.st.hybrid)?,
+            None => self.st.hybrid.constraints(w)?,
+        };
         w.project_positions(&set, &mut self.st.q, 1e-12, 10, &mut self.ws)?;
         w.project_velocities(&set, &self.st.q, &mut self.st.qd, &mut self.ws)?;
         Ok(())
@@ -439,20 +569,27 @@ impl<'a> StepRun<'a> {
         let w = &self.sim.walker;
         let n = w.dof();
         let x_h = w.coords().x_h;
-        let mut y = vec![0.0; 2 * n + WORK_INTEGRALS];
+        let mut y = vec![0.0; integrators::System::dim(sys)];
+        let pad = sys.pad().copied();
         while s.next <= solver.t() {
             if solver.dense(s.next, &mut y).is_err() {
                 break;
             }
             let h = self.st.hybrid;
             let mut forces = Vec::new();
-            if let Ok(set) = h.constraints(w) {
-                let tq = ankle_torques(
-                    w,
-                    &h,
-                    &y[..n],
-                    hip_torque(w, &self.sim.config.hip_torque, &h),
-                );
+            let set = match &pad {
+                Some(p) => p.constraints(w, &h),
+                None => h.constraints(w),
+            };
+            if let Ok(set) = set {
+                let schedule = &self.sim.config.hip_torque;
+                let tq = match &pad {
+                    Some(p) => {
+                        let hip = p.hip_torque(w, schedule, &h);
+                        p.torques(w, &h, &y[..n], &y[n..2 * n], hip)
+                    }
+                    None => ankle_torques(w, &h, &y[..n], hip_torque(w, schedule, &h)),
+                };
                 if w.kkt_solve_into(
                     &y[..n],
                     &y[n..2 * n],
@@ -547,12 +684,21 @@ impl<'a> StepRun<'a> {
             if self.failure.is_some() {
                 return None;
             }
-            if !self.st.hybrid.contact.iter().any(|c| c.on_ground()) {
+            let pad = self.pad.map(|(p, _)| p);
+            if !self.st.hybrid.contact.iter().any(|c| c.on_ground()) && pad.is_none() {
                 self.fail(FailureKind::Running, "no ground contact left");
                 return None;
             }
-            let hip = hip_torque(&sim.walker, &sim.config.hip_torque, &self.st.hybrid);
-            let mut sys = match PhaseSystem::new(&sim.walker, &self.st.hybrid, hip, &phase_opts) {
+            let hip = match &pad {
+                Some(p) => p.hip_torque(&sim.walker, &sim.config.hip_torque, &self.st.hybrid),
+                None => hip_torque(&sim.walker, &sim.config.hip_torque, &self.st.hybrid),
+            };
+            let sys = PhaseSystem::new(&sim.walker, &self.st.hybrid, hip, &phase_opts)
+                .and_then(|s| match pad {
+                    Some(p) => s.with_heel_pad(p),
+                    None => Ok(s),
+                });
+            let mut sys = match sys {
                 Ok(s) => s,
                 Err(e) => {
                     self.fail_on(e);
@@ -563,6 +709,9 @@ impl<'a> StepRun<'a> {
             y.extend_from_slice(&self.st.q);
             y.extend_from_slice(&self.st.qd);
             y.extend_from_slice(&self.m.w);
+            if pad.is_some() {
+                y.push(self.m.pad);
+            }
             let before = solver.stats().rhs_evals;
             if let Err(e) = solver.reset(&mut sys, self.st.t, &y) {
                 let source = sys
@@ -609,7 +758,11 @@ impl<'a> StepRun<'a> {
             self.st.t = solver.t();
             self.st.q.copy_from_slice(&y_end[..n]);
             self.st.qd.copy_from_slice(&y_end[n..2 * n]);
-            self.m.w.copy_from_slice(&y_end[2 * n..]);
+            self.m.w
+                .copy_from_slice(&y_end[2 * n..2 * n + WORK_INTEGRALS]);
+            if pad.is_some() {
+                self.m.pad = y_end[2 * n + WORK_INTEGRALS];
+            }
             let Some(e) = event else {
                 self.fail(
                     FailureKind::StepTime,
@@ -669,11 +822,31 @@ impl<'a> StepRun<'a> {
                 self.relabel();
             }
             GuardKind::KneeLock => self.knee_lock()?,
+            GuardKind::Touchdown { leg, point } if self.pad.is_some() => {
+                // A point strikes while the heel is on its pad (the swing toe, or the trailing
+                // foot's other end): the rigid heel contact takes over first; the point's own
+                // touchdown follows when its guard sees it reach the ground (the hand-over's
+                // projection has moved it by about the pad's depth).
+                let _ = (leg, point);
+                if self.pad_handover()? {
+                    return Ok(true);
+                }
+            }
             GuardKind::Touchdown { leg, point } => {
                 if self.touchdown(leg, point)? {
                     return Ok(true);
                 }
             }
+            GuardKind::PadSettled => {
+                if height(w, Point::Heel(Leg::Two), &self.st.q) < 0.0 {
+                    if self.pad_handover()? {
+                        return Ok(true);
+                    }
+                } else {
+                    self.pad_left()?;
+                }
+            }
+            GuardKind::PadLeft => self.pad_left()?,
             GuardKind::Arm => {
                 self.st.hybrid.armed = true;
                 self.events

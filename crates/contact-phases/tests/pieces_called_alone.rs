@@ -155,6 +155,7 @@ fn the_impulse_rule_releases_the_tensile_heel() {
     };
     let td = TouchdownOptions {
         arrival_ankle: ArrivalAnkle::Rigid,
+        heel_strike_knee: Default::default(),
         tol_impulse: 1e-9,
     };
     let Touchdown::Impact(hit) =
