@@ -218,7 +218,12 @@ impl HeelPad {
 
     fn validate(&self) -> Result<(), PhaseError> {
         let checks: [(&'static str, f64, f64, f64); 5] = [
-            ("sim.heel_pad.stiffness", self.stiffness, f64::MIN_POSITIVE, 1e12),
+            (
+                "sim.heel_pad.stiffness",
+                self.stiffness,
+                f64::MIN_POSITIVE,
+                1e12,
+            ),
             ("sim.heel_pad.damping", self.damping, 0.0, 1e4),
             ("sim.heel_pad.friction", self.friction, 0.0, 1e3),
             ("sim.heel_pad.settle_speed", self.settle_speed, 1e-9, 1.0),

@@ -79,8 +79,8 @@ pub mod step;
 
 pub use config::tolerance_problem;
 pub use config::{
-    Arming, ArrivalAnkle, HeelPad, HeelStrikeKnee, HipSchedule, Method, SectionEvent, SimOptions, Start,
-    TouchdownRule, WalkerConfig, MAX_TOL, MIN_TOL, PAPER_STIFFNESS, PRESETS,
+    Arming, ArrivalAnkle, HeelPad, HeelStrikeKnee, HipSchedule, Method, SectionEvent, SimOptions,
+    Start, TouchdownRule, WalkerConfig, MAX_TOL, MIN_TOL, PAPER_STIFFNESS, PRESETS,
 };
 pub use error::{PhaseError, StartError, StepError};
 pub use event::{EventKind, EventKindError};

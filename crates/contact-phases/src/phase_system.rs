@@ -71,7 +71,11 @@ pub struct PadContext {
 impl PadContext {
     /// The constraint set of `h` during the pad phase: `h`'s, without the swing foot's lock to
     /// its shank if the ankle is a spring.
-    pub fn constraints(&self, walker: &Walker, h: &HybridState) -> Result<ConstraintSet, ModelError> {
+    pub fn constraints(
+        &self,
+        walker: &Walker,
+        h: &HybridState,
+    ) -> Result<ConstraintSet, ModelError> {
         let set = h.constraints(walker)?;
         if !self.spring_ankle {
             return Ok(set);

@@ -19,8 +19,8 @@ use crate::event::EventKind;
 use crate::hybrid::{AnkleMode, FootContact, FootPoint, HybridState, KneeState};
 use crate::impact::{
     apply_released, arrival, impact_label, knee_lock, release_unilateral, reset_foot,
-    settle_on_pad_into, touchdown, ImpactOutcome, Settled, Touchdown, TouchdownOptions,
-    Unilateral,
+    resolve_impact, settle_on_pad_into, touchdown, ImpactOptions, ImpactOutcome, PostImpactSet,
+    Settled, Touchdown, TouchdownOptions, Unilateral,
 };
 use crate::label::{PaperLabel, PhaseLabel};
 use crate::metrics::{energies, StepEnd, StepMetrics};
@@ -111,8 +111,8 @@ pub(crate) struct StepRun<'a> {
     end_energy: Option<(f64, f64, f64)>,
     /// The swing heel on its pad (MODEL.md 6b variant 5), with the pad phase's label.
     pad: Option<(PadContext, PhaseLabel)>,
-    /// The rigid contact taking over from the pad: the touchdown's impact gets no phase entry
-    /// of its own (the pad phase stands for it).
+    /// The rigid contact taking over from the pad: its impact gets no phase entry of its own
+    /// (the pad phase stands for it).
     handover: bool,
 }
 
@@ -306,7 +306,7 @@ impl<'a> StepRun<'a> {
         let pre = self.st.hybrid;
         if let Some(pad) = sim.config.sim.heel_pad {
             let swing_heel = leg == Leg::Two && pt == FootPoint::Heel;
-            if swing_heel && pre.contact[1] == FootContact::Air && !self.handover {
+            if swing_heel && pre.contact[1] == FootContact::Air {
                 return self.pad_contact(pad);
             }
         }
@@ -491,12 +491,17 @@ impl<'a> StepRun<'a> {
         Ok(false)
     }
 
-    /// The heel on its pad has settled (or the toe strikes during the pad phase): the rigid
-    /// contact takes over. The configuration is projected onto the heel's contact (the energy
-    /// change booked as the pad's), then the touchdown is the rigid one ([`touchdown`]) with
-    /// the velocity left. Returns whether the step ended.
+    /// The heel on its pad has settled (or a point strikes during the pad phase): the rigid
+    /// contact takes over. The configuration is projected onto the heel's contact (heel at
+    /// height 0, its x kept; the energy change booked as the pad's), then the velocity left
+    /// (at most `settle_speed` at the heel) is resolved as the rigid touchdown's impact: the
+    /// contacts of [`arrival`] (the knee and arriving-ankle rules of the rigid heel-strike),
+    /// eq. (15) under the impulse rule, the heel checked like any contact (it has been in
+    /// contact all along: if its impulse would pull it is released, with no graze), then the
+    /// force check. Booked as the heel-strike (F, G), its phase entry the pad phase's. Returns
+    /// whether the step ended.
     fn pad_handover(&mut self) -> Result<bool, ModelError> {
-        let Some((ctx, _)) = self.pad else {
+        let Some((_, label)) = self.pad.take() else {
             return Ok(false);
         };
         let sim = self.sim;
@@ -504,9 +509,10 @@ impl<'a> StepRun<'a> {
         let sum = |e: (f64, f64, f64)| e.0 + e.1 + e.2;
         let e0 = sum(energies(w, &self.st.q, &self.st.qd)?);
         let o = &sim.config.sim;
+        let pre = self.st.hybrid;
         let arr = arrival(
             w,
-            &self.st.hybrid,
+            &pre,
             &self.st.q,
             Leg::Two,
             FootPoint::Heel,
@@ -516,19 +522,37 @@ impl<'a> StepRun<'a> {
         let set = arr.hybrid.constraints(w)?;
         w.project_positions(&set, &mut self.st.q, 1e-12, 10, &mut self.ws)?;
         self.m.pad += sum(energies(w, &self.st.q, &self.st.qd)?) - e0;
-        self.pad = None;
-        self.handover = true;
-        let ended = self.touchdown(Leg::Two, FootPoint::Heel);
-        self.handover = false;
-        let ended = ended?;
-        if ctx.spring_ankle && self.st.hybrid.contact[1] == FootContact::Air {
-            // A graze: the heel is in the air again, its foot locked to its shank.
-            if let Some(e) = reset_foot(w, &mut self.st, Leg::Two) {
-                self.m.foot_resets += e;
-            }
-            self.relabel();
+        let kinetic_before = w.kinetic_energy(&self.st.q, &self.st.qd)?;
+        let opts = ImpactOptions {
+            post: PostImpactSet::ImpulseRule,
+            tol_impulse: sim.tol_impulse,
+            arriving: None,
+            rigid_ankle: arr.rigid_ankle,
+        };
+        let mut out = resolve_impact(w, arr.hybrid, &self.st.q, &self.st.qd, &opts, &mut self.ws)?
+            .ok_or(ModelError::SingularConstraints {
+                row: "heel pad hand-over".into(),
+                value: 0.0,
+            })?;
+        arr.latch_knee(&mut out.hybrid);
+        // From now on the arriving ankle is a spring (mode 1), as after a rigid touchdown (the
+        // pad phase's spring ankle kept its mode-1 law, delta measured from the same zero).
+        if w.coords().foot(Leg::Two).is_some() {
+            out.hybrid.ankle[1] = AnkleMode::Loading;
         }
-        Ok(ended)
+        let heel = Point::Heel(Leg::Two);
+        let impact = (EventKind::Touchdown(heel), label, kinetic_before);
+        self.handover = true;
+        let rec = self.book_impact(&pre, out, impact, Some((Leg::Two, FootPoint::Heel)));
+        self.handover = false;
+        let mut rec = rec?;
+        rec.released.extend(self.settle()?);
+        if self.stop_at == SectionEvent::HeelStrike {
+            self.stopped = Some(label);
+        }
+        self.events.push(rec);
+        self.relabel();
+        Ok(false)
     }
 
     /// The heel left its pad before settling: in the air again (its foot relocked to its
@@ -693,10 +717,12 @@ impl<'a> StepRun<'a> {
                 Some(p) => p.hip_torque(&sim.walker, &sim.config.hip_torque, &self.st.hybrid),
                 None => hip_torque(&sim.walker, &sim.config.hip_torque, &self.st.hybrid),
             };
-            let sys = PhaseSystem::new(&sim.walker, &self.st.hybrid, hip, &phase_opts)
-                .and_then(|s| match pad {
-                    Some(p) => s.with_heel_pad(p),
-                    None => Ok(s),
+            let sys =
+                PhaseSystem::new(&sim.walker, &self.st.hybrid, hip, &phase_opts).and_then(|s| {
+                    match pad {
+                        Some(p) => s.with_heel_pad(p),
+                        None => Ok(s),
+                    }
                 });
             let mut sys = match sys {
                 Ok(s) => s,
@@ -758,7 +784,8 @@ impl<'a> StepRun<'a> {
             self.st.t = solver.t();
             self.st.q.copy_from_slice(&y_end[..n]);
             self.st.qd.copy_from_slice(&y_end[n..2 * n]);
-            self.m.w
+            self.m
+                .w
                 .copy_from_slice(&y_end[2 * n..2 * n + WORK_INTEGRALS]);
             if pad.is_some() {
                 self.m.pad = y_end[2 * n + WORK_INTEGRALS];
