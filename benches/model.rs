@@ -58,6 +58,7 @@ fn bench(crit: &mut Criterion) {
         hip: -0.04,
         ankle: [-5.0, 0.0],
         knee: 0.0,
+        point_force: None,
     };
     let mut ws = Workspace::new();
     crit.bench_function("kkt_solve_phase_b", |b| {

@@ -74,7 +74,7 @@ fn a_stiff_pad_tends_to_the_rigid_impact() {
         let contact = rec
             .events
             .iter()
-            .find(|e| e.kind.to_string() == "pad-contact heel2")
+            .find(|e| e.kind == "pad-contact heel2")
             .expect("pad contact");
         let duration = after.t - (contact.t + rec.t_start);
         println!(

@@ -15,7 +15,7 @@
 //!   closes; the section state with a flat trailing foot puts both ankles on the ground; the leg
 //!   swap maps the bent swing leg onto the bent stance leg point by point.
 
-use biped_model::{Leg, Point, Workspace};
+use biped_model::{Leg, Point, RowId, Workspace};
 use contact_phases::impact::{swap_legs, touchdown, Touchdown, TouchdownOptions};
 use contact_phases::section::solve_velocities;
 use contact_phases::{
@@ -194,7 +194,7 @@ fn a_unilateral_knee_is_flexed_by_a_heel_strike_that_pulls_it() {
                     .outcome
                     .impulses
                     .iter()
-                    .find(|(r, _)| r.to_string() == "knee2.lock")
+                    .find(|(r, _)| *r == RowId::KneeLock)
                     .map(|(_, v)| *v)
                     .unwrap();
                 let released = uni.outcome.released.contains(&Unilateral::Knee);
@@ -254,7 +254,7 @@ fn in_a_walk_the_heel_strike_flexes_a_unilateral_knee() {
     let k0 = g0
         .impulses
         .iter()
-        .find(|(r, _)| r.to_string() == "knee2.lock")
+        .find(|(r, _)| *r == RowId::KneeLock)
         .unwrap()
         .1;
     assert!(k0 > 0.0, "the latch pulls at G: {k0}");

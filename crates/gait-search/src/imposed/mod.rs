@@ -557,15 +557,18 @@ impl ImposedWalker {
                 )?;
                 s.qd = out.qd;
                 s.hybrid = out.hybrid;
-                if let Some(a) = &arr {
-                    a.latch_knee(&mut s.hybrid);
-                }
                 if let Some((tr, _)) = trace.as_mut() {
                     tr.impact = Some(TracedImpact {
                         impulses: out.impulses.clone(),
                         post: s.clone(),
                         released: released.clone(),
                     });
+                }
+                // Under `heel_strike_knee = "unilateral"` the knee went through the impact on
+                // its stop (the trace keeps it there, so the margin checks its impulse's sign);
+                // held, it is latched from here.
+                if let Some(a) = &arr {
+                    a.latch_knee(&mut s.hybrid);
                 }
                 if let ImpactKind::Touchdown { leg, .. } = imp.kind {
                     if from_air && w.coords().foot(leg).is_some() {
