@@ -251,7 +251,12 @@ pub fn reset_foot(walker: &Walker, state: &mut FullState, leg: Leg) -> Option<f6
     let change = c.foot(leg).map(|f| {
         let before = mechanical_energy(walker, state);
         let s = c.shank(leg);
-        state.q[f] = state.q[s] + walker.shank_offset(leg);
+        let offset = walker.shank_offset(leg);
+        state.q[f] = if offset != 0.0 {
+            state.q[s] + offset
+        } else {
+            state.q[s]
+        };
         state.qd[f] = state.qd[s];
         mechanical_energy(walker, state) - before
     });
@@ -564,9 +569,13 @@ pub fn touchdown(
             outcome.hybrid.contact[1],
             FootContact::Flat { .. } | FootContact::Point { .. }
         );
-    if foot_strike && w.coords().theta2s.is_some() && outcome.hybrid.knee != KneeState::Latched {
-        // Only under `heel_strike_knee = "unilateral"` (the default latches the knee at every
-        // touchdown from the air): the leg swap needs the new stance leg rigid at its lock.
+    if foot_strike
+        && opts.heel_strike_knee == HeelStrikeKnee::Unilateral
+        && w.coords().theta2s.is_some()
+        && outcome.hybrid.knee == KneeState::Free
+    {
+        // A knee the heel-strike flexed and C has not latched again: the leg swap needs the
+        // new stance leg rigid at its lock (on its stop or latched).
         return Ok(Touchdown::ShankRelease);
     }
     if from_air && w.coords().foot(leg).is_some() {

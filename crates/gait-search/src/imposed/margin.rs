@@ -308,7 +308,9 @@ impl ImposedWalker {
                         }
                         KneeState::Free => {
                             let lock = w.params().knee.lock_angle;
-                            record(Quantity::KneeFlexion, st.q[c.theta2] - st.q[i2s] + lock)
+                            // lock - kappa, as theta2 - (theta2s - lock) (exactly the
+                            // straight knee's theta2 - theta2s when the lock angle is 0).
+                            record(Quantity::KneeFlexion, st.q[c.theta2] - (st.q[i2s] - lock))
                         }
                         KneeState::Latched => {}
                     }
