@@ -849,12 +849,11 @@ impl<'a> StepRun<'a> {
                 self.relabel();
             }
             GuardKind::KneeLock => self.knee_lock()?,
-            GuardKind::Touchdown { leg, point } if self.pad.is_some() => {
+            GuardKind::Touchdown { .. } if self.pad.is_some() => {
                 // A point strikes while the heel is on its pad (the swing toe, or the trailing
                 // foot's other end): the rigid heel contact takes over first; the point's own
                 // touchdown follows when its guard sees it reach the ground (the hand-over's
                 // projection has moved it by about the pad's depth).
-                let _ = (leg, point);
                 if self.pad_handover()? {
                     return Ok(true);
                 }
