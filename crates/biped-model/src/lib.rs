@@ -67,5 +67,5 @@ pub use params::{
     MAX_LOCK_ANGLE, MAX_SPRING, PRESETS,
 };
 pub use walker::{
-    Coordinates, JointTorques, Leg, Point, PointJacobian, PointMass, Walker, MAX_DOF,
+    Coordinates, JointTorques, Leg, Point, PointJacobian, PointMass, Pose, Walker, MAX_DOF,
 };

@@ -11,12 +11,14 @@ mod fixed_point_cmd;
 mod gait_cmd;
 mod grid_cmd;
 mod grid_io;
+mod heel_strike_cmd;
 mod merge_cmd;
 mod model_cmd;
 mod plot;
 mod progress;
 mod reproduce_cmd;
 mod simulate_cmd;
+mod survey_cmd;
 mod walker_args;
 
 use std::io::Write;
@@ -74,6 +76,14 @@ enum Command {
     /// binding constraint, the free engine's check, the multipliers.
     #[command(allow_negative_numbers = true)]
     Gait(gait_cmd::GaitArgs),
+    /// The paper's five phase sequences over total masses and impact-model variants: the best
+    /// admissibility margin of each, its binding constraint, and where positive the gait.
+    #[command(allow_negative_numbers = true)]
+    Survey(survey_cmd::SurveyArgs),
+    /// Heel-strike on a flat trailing foot over every heel-velocity direction: the F H / F I /
+    /// no-impact sectors per step length, foot pitch and arriving ankle (CSV, PNG, SVG).
+    #[command(allow_negative_numbers = true)]
+    HeelStrike(heel_strike_cmd::HeelStrikeArgs),
 }
 
 /// `writeln!` into a `String` (which cannot fail).
@@ -219,6 +229,8 @@ fn main() -> ExitCode {
             }
             text
         }),
+        Command::Survey(args) => survey_cmd::survey_cmd(&args),
+        Command::HeelStrike(args) => heel_strike_cmd::heel_strike(&args),
     };
     match result {
         Ok(text) => {

@@ -19,8 +19,8 @@ use crate::event::EventKind;
 use crate::hybrid::{AnkleMode, FootContact, FootPoint, HybridState, KneeState};
 use crate::impact::{
     apply_released, arrival, impact_label, knee_lock, release_unilateral, reset_foot,
-    resolve_impact, settle_on_pad_into, touchdown, ImpactOptions, ImpactOutcome, PostImpactSet,
-    Settled, Touchdown, TouchdownOptions, Unilateral,
+    resolve_impact, settle_on_pad_into, touchdown, ImpactOptions, ImpactOutcome, Settled,
+    Touchdown, TouchdownOptions, Unilateral,
 };
 use crate::label::{PaperLabel, PhaseLabel};
 use crate::metrics::{energies, StepEnd, StepMetrics};
@@ -314,6 +314,7 @@ impl<'a> StepRun<'a> {
             arrival_ankle: sim.config.sim.arrival_ankle,
             heel_strike_knee: sim.config.sim.heel_strike_knee,
             tol_impulse: sim.tol_impulse,
+            impulse_rule: sim.config.sim.impulse_rule,
         };
         let hit = match touchdown(w, &self.st, leg, pt, &opts, &mut self.ws)? {
             Touchdown::Scuff => {
@@ -419,6 +420,7 @@ impl<'a> StepRun<'a> {
             &self.st,
             sim.config.sim.arming,
             sim.tol_impulse,
+            sim.config.sim.impulse_rule,
             &mut self.ws,
         )?;
         let impact = (
@@ -524,7 +526,9 @@ impl<'a> StepRun<'a> {
         self.m.pad += sum(energies(w, &self.st.q, &self.st.qd)?) - e0;
         let kinetic_before = w.kinetic_energy(&self.st.q, &self.st.qd)?;
         let opts = ImpactOptions {
-            post: PostImpactSet::ImpulseRule,
+            // The rule of `sim.impulse_rule`; under `new-contact` nothing here is new (the heel
+            // has been in contact on its pad), so nothing is released by sign.
+            post: o.impulse_rule.into(),
             tol_impulse: sim.tol_impulse,
             arriving: None,
             rigid_ankle: arr.rigid_ankle,

@@ -163,6 +163,7 @@ fn a_unilateral_knee_is_flexed_by_a_heel_strike_that_pulls_it() {
         arrival_ankle: ArrivalAnkle::Rigid,
         heel_strike_knee: k,
         tol_impulse: 1e-9,
+        impulse_rule: Default::default(),
     };
     let (mut flexed, mut held) = (0, 0);
     for th1 in [-0.35, -0.25, -0.15] {

@@ -2,11 +2,13 @@
 //! orbit of another sequence aligned segment by segment, and the forward pass that makes a
 //! rough guess continuous.
 
+use biped_model::{Leg, RowId};
 use contact_phases::impact::release_unilateral;
-use contact_phases::sequence::SequenceSpec;
+use contact_phases::phase_system::ARM_MARGIN;
+use contact_phases::sequence::{ImpactKind, Released, SequenceSpec, Transition};
 use contact_phases::{AnkleMode, ContactKind, FullState, PaperLabel};
 
-use super::{unilateral, ImposedError, ImposedWalker};
+use super::{unilateral, GuidedStop, ImposedError, ImposedWalker};
 use crate::shooting::{Orbit, Segments};
 
 impl ImposedWalker {
@@ -188,5 +190,190 @@ impl ImposedWalker {
         };
         self.forward(&mut orbit)?;
         Ok(orbit)
+    }
+
+    /// A guess by the imposed sequence's own event-driven flow (a guided simulation): from
+    /// `start` (a state of segment `first`'s shape, projected onto its constraints; the flow
+    /// goes round the cycle from there and back to it), each
+    /// segment runs until its transition's guard (the force of the released point, the height
+    /// of the arriving point, the knee angle) first changes sign, located by bisection to
+    /// `1e-12` s; the transition is then applied as imposed, whatever the signs the free
+    /// engine's rules would see. Only periodicity is left unsatisfied: the distance between
+    /// the state the last transition leads to and the start is returned with the orbit.
+    /// Durations are searched in steps of `dt` up to `t_max` per segment.
+    pub fn guided(
+        &mut self,
+        start: &FullState,
+        first: usize,
+        p: &[f64],
+        dt: f64,
+        t_max: f64,
+    ) -> Result<(Orbit, f64), ImposedError> {
+        let no = |reason: &'static str| ImposedError::Guess { reason };
+        if !(dt > 0.0 && t_max > dt) {
+            return Err(no("guided flow: dt must be positive and under t_max"));
+        }
+        let dim = self.dim(0);
+        let segs = self.spec.segments.len();
+        if first >= segs {
+            return Err(no("guided flow: no such first segment"));
+        }
+        self.plan[first] = start.hybrid.ankle;
+        let mut x = vec![0.0; dim];
+        self.coords(start, &mut x);
+        {
+            let w = self.walker();
+            let mut s0 = self.state(w, first, &x)?;
+            Self::project(w, &mut s0, &mut biped_model::Workspace::new())?;
+            self.coords(&s0, &mut x);
+        }
+        let mut orbit = Orbit {
+            x: vec![x.clone(); segs],
+            t: vec![0.0; segs],
+            p: p.to_vec(),
+        };
+        let mut next = vec![0.0; dim];
+        for k in 0..segs {
+            let i = (first + k) % segs;
+            let xi = orbit.x[i].clone();
+            // The direction of the crossing: a contact force or a height falls through zero;
+            // the knee angle and the knee stop's multiplier (the negative of its reaction)
+            // rise through it (the shot's guards).
+            let rising = match &self.spec.transitions[i] {
+                Transition::Impact(imp) => imp.kind == ImpactKind::KneeLock,
+                Transition::Release(set) => set.first() == Some(&Released::Knee),
+            };
+            // A swing foot arriving from the air strikes only once armed (its ankle ahead of
+            // the stance ankle, MODEL.md 6) and coming down (`descend`): before that, passing
+            // under the ground is scuffing.
+            let swing_touchdown = matches!(
+                &self.spec.transitions[i],
+                Transition::Impact(imp) if matches!(imp.kind, ImpactKind::Touchdown { leg: Leg::Two, .. })
+            ) && self.spec.segments[i].shape.contacts[1] == ContactKind::Air;
+            let arm = ARM_MARGIN * self.walker().params().leg_length;
+            let before = |(g, ahead): (f64, f64)| -> bool {
+                if rising {
+                    g < 0.0
+                } else {
+                    g > 0.0 && (!swing_touchdown || ahead >= arm)
+                }
+            };
+            let guard = |t: f64| self.shot(i, &xi, t, p, true, None).map(|e| e.guard);
+            // The arriving point of a touchdown: a crossing where its impulse would pull is a
+            // graze, no impact (MODEL.md 6); the scan goes on past it.
+            let arriving = match &self.spec.transitions[i] {
+                Transition::Impact(imp) => match imp.kind {
+                    ImpactKind::Touchdown { leg, point } => Some(point.point(leg)),
+                    ImpactKind::KneeLock => None,
+                },
+                Transition::Release(_) => None,
+            };
+            let grazes = |t: f64| -> bool {
+                let Some(pt) = arriving else { return false };
+                let mut tr = super::Trace::default();
+                if self.shot(i, &xi, t, p, true, Some((&mut tr, 2))).is_err() {
+                    return false;
+                }
+                tr.impact.is_some_and(|imp| {
+                    imp.impulses
+                        .iter()
+                        .any(|(r, v)| *r == RowId::Normal(pt) && *v < 0.0)
+                })
+            };
+            let failed = ImposedError::Guided {
+                segment: i,
+                label: self.spec.segments[i].label,
+                reason: GuidedStop::ShotFailed,
+            };
+            // One sampled flow over `t_max` (shorter if the flow fails on the way), scanned
+            // for the first crossing in the guard's direction.
+            let mut horizon = t_max;
+            let samples = loop {
+                let n = ((horizon / dt).ceil() as usize).max(2);
+                match self.guard_samples(i, &xi, horizon, p, n) {
+                    Ok(v) => break v,
+                    Err(_) if horizon > 4.0 * dt => horizon *= 0.5,
+                    Err(_) => return Err(failed),
+                }
+            };
+            let mut found = None;
+            let mut armed = false;
+            let mut k = 1;
+            while k < samples.len() {
+                let (t0, g0, a0) = samples[k - 1];
+                let (t1, g1, _) = samples[k];
+                k += 1;
+                if !(g0.is_finite() && g1.is_finite()) {
+                    break;
+                }
+                if before((g0, a0)) {
+                    armed = true;
+                }
+                let crossed = armed && if rising { g1 >= 0.0 } else { g1 <= 0.0 };
+                if !crossed {
+                    continue;
+                }
+                // Regula falsi (Illinois) on the bracket, to 1e-12 s.
+                let (mut a, mut b, mut ga, mut gb) = (t0, t1, g0, g1);
+                let mut side = 0;
+                for _ in 0..100 {
+                    if b - a <= 1e-12 {
+                        break;
+                    }
+                    let mut m = (a * gb - b * ga) / (gb - ga);
+                    if !(m > a && m < b) {
+                        m = 0.5 * (a + b);
+                    }
+                    let gm = guard(m).map_err(|_| failed.clone())?;
+                    if (gm < 0.0) == (ga < 0.0) {
+                        a = m;
+                        ga = gm;
+                        if side == -1 {
+                            gb *= 0.5;
+                        }
+                        side = -1;
+                    } else {
+                        b = m;
+                        gb = gm;
+                        if side == 1 {
+                            ga *= 0.5;
+                        }
+                        side = 1;
+                    }
+                    if gm == 0.0 {
+                        a = m;
+                        b = m;
+                    }
+                }
+                if grazes(b) {
+                    armed = false;
+                    continue;
+                }
+                found = Some(b);
+                break;
+            }
+            let Some(b) = found else {
+                return Err(ImposedError::Guided {
+                    segment: i,
+                    label: self.spec.segments[i].label,
+                    reason: GuidedStop::NoCrossing,
+                });
+            };
+            orbit.t[i] = b;
+            let end = self.shot(i, &xi, b, p, true, None)?;
+            self.coords(&end.next, &mut next);
+            if k + 1 < segs {
+                let j = (i + 1) % segs;
+                self.plan[j] = end.next.hybrid.ankle;
+                orbit.x[j] = next.clone();
+            }
+        }
+        let n = 2 * self.walker().dof();
+        let gap = next[..n]
+            .iter()
+            .zip(&orbit.x[first][..n])
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        Ok((orbit, gap))
     }
 }

@@ -29,6 +29,7 @@ use contact_phases::impact::{
 };
 use contact_phases::phase_system::hip_torque;
 use contact_phases::sequence::{ImpactKind, Released, SequenceSpec, Transition};
+use contact_phases::ImpulseRule;
 use contact_phases::{
     AnkleMode, ContactKind, FootContact, FullState, GuardKind, HipSchedule, KneeState, PaperLabel,
     PhaseSystem, Simulator,
@@ -64,6 +65,27 @@ pub enum ImposedError {
         /// What differed.
         reason: &'static str,
     },
+    /// The guided flow ([`ImposedWalker::guided`]) could not follow segment `segment`.
+    #[error("guided flow, segment {segment} ({label}): {reason}")]
+    Guided {
+        /// The segment (0-based).
+        segment: usize,
+        /// Its label.
+        label: contact_phases::PhaseLabel,
+        /// Why.
+        reason: GuidedStop,
+    },
+}
+
+/// Why the guided flow stopped in a segment.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum GuidedStop {
+    /// Its transition's guard did not cross zero (in its direction, armed) within `t_max`.
+    #[error("its transition's guard never crosses zero")]
+    NoCrossing,
+    /// A shot failed (the integration or the constraints) before the crossing was found.
+    #[error("a shot failed before its transition")]
+    ShotFailed,
 }
 
 /// The seven-link walker (or any walker of the engine) with a phase sequence imposed.
@@ -108,12 +130,14 @@ mod best;
 mod continuation;
 mod guess;
 mod margin;
+mod survey;
 pub use best::{best_margin, BestMargin, BestMarginError, BestMarginOptions};
 pub use continuation::{
     continue_margin, MarginBranch, MarginBranchEnd, MarginContinuationError,
     MarginContinuationSpec, MarginPoint,
 };
 pub use margin::{MarginEntry, MarginOptions, Margins, Quantity};
+pub use survey::{survey, Survey, SurveyOptions};
 
 /// A segment's phase system with only the guards a shot acts on (the ankle's switch to mode
 /// 2): the free engine's other events would restart the integrator at points that move with
@@ -199,6 +223,9 @@ struct TracedImpact {
     post: FullState,
     /// The constraints let go in the impulse.
     released: Vec<Unilateral>,
+    /// Under the new-contact rule: the arriving contact, the only one whose impulse is checked
+    /// (`None` at a knee lock, where none is).
+    new_contact_only: Option<Option<Point>>,
 }
 
 impl ImposedWalker {
@@ -385,6 +412,35 @@ impl ImposedWalker {
         Ok(())
     }
 
+    /// Segment `i`'s flow from `x` over `t` with free torques `p`, sampled at `t k / n`,
+    /// `k = 0..=n`: the time, the transition's guard ([`transition_guard`]) and how far the
+    /// swing ankle is ahead of the stance ankle, m.
+    fn guard_samples(
+        &self,
+        i: usize,
+        x: &[f64],
+        t: f64,
+        p: &[f64],
+        n: usize,
+    ) -> Result<Vec<(f64, f64, f64)>, ImposedError> {
+        let mut tr = Trace::default();
+        self.shot(i, x, t, p, true, Some((&mut tr, n)))?;
+        let simc = self.sim_at(p)?;
+        let w = simc.walker();
+        let schedule = self.schedule(p);
+        let popts = simc.phase_options();
+        let mut out = Vec::with_capacity(tr.samples.len());
+        for (t, st) in &tr.samples {
+            let hip = hip_torque(w, &schedule, &st.hybrid);
+            let mut sys = PhaseSystem::new(w, &st.hybrid, hip, &popts)?;
+            let g = transition_guard(w, &self.spec.transitions[i], st, &mut sys)?;
+            let ahead = w.position(Point::Ankle(Leg::Two), &st.q)?[0]
+                - w.position(Point::Ankle(Leg::One), &st.q)?[0];
+            out.push((*t, g, ahead));
+        }
+        Ok(out)
+    }
+
     /// Shoot segment `i` from `x` for `t` with free torques `p`; with `start`, what the step's
     /// start lets go is let go after the foot-strike (as the next segment starts).
     fn shot(
@@ -465,37 +521,9 @@ impl ImposedWalker {
         }
         let lead_x = w.position(Point::Ankle(Leg::Two), &s.q)?[0];
         // The guard of the transition, scaled.
-        let prm = w.params();
-        let mg = prm.total_mass * prm.gravity;
-        let l = prm.leg_length;
         let transition = &self.spec.transitions[i];
         let mut sys = sys.sys;
-        let force =
-            |row: RowId, scale: f64, sys: &mut PhaseSystem<'_>| -> Result<f64, ModelError> {
-                let y: Vec<f64> = s.q.iter().chain(&s.qd).copied().collect();
-                sys.solve_at(&y)?;
-                let r = sys
-                    .constraints()
-                    .row_of(row)
-                    .ok_or(ModelError::SingularConstraints {
-                        row: row.to_string(),
-                        value: 0.0,
-                    })?;
-                Ok(sys.multipliers()[r] / scale)
-            };
-        let guard = match transition {
-            Transition::Release(set) => match set[0] {
-                Released::Point(leg, pt) => force(RowId::Normal(pt.point(leg)), mg, &mut sys)?,
-                Released::Knee => force(RowId::KneeLock, mg * l, &mut sys)?,
-            },
-            Transition::Impact(imp) => match imp.kind {
-                ImpactKind::KneeLock => {
-                    let c = w.coords();
-                    s.q[c.theta2s.unwrap_or(c.theta2)] - s.q[c.theta2] - w.params().knee.lock_angle
-                }
-                ImpactKind::Touchdown { leg, point } => w.position(point.point(leg), &s.q)?[1] / l,
-            },
-        };
+        let guard = transition_guard(w, transition, &s, &mut sys)?;
         // The transition.
         match transition {
             Transition::Release(set) => {
@@ -531,7 +559,12 @@ impl ImposedWalker {
                 };
                 let released: Vec<Unilateral> =
                     imp.released.iter().map(|r| unilateral(*r)).collect();
-                for u in &released {
+                // Under the new-contact rule (MODEL.md 6b variant 6) the impulse keeps every
+                // persisting contact; what the sequence lets go at the impact, the force check
+                // right after it releases.
+                let new_contact = cfg.sim.impulse_rule == ImpulseRule::NewContact;
+                let by_impulse: &[Unilateral] = if new_contact { &[] } else { &released };
+                for u in by_impulse {
                     match *u {
                         Unilateral::Knee => h.knee = KneeState::Free,
                         Unilateral::Contact(leg, pt) => {
@@ -561,7 +594,9 @@ impl ImposedWalker {
                     tr.impact = Some(TracedImpact {
                         impulses: out.impulses.clone(),
                         post: s.clone(),
-                        released: released.clone(),
+                        released: by_impulse.to_vec(),
+                        new_contact_only: new_contact
+                            .then(|| arriving.map(|(leg, pt)| pt.point(leg))),
                     });
                 }
                 // Under `heel_strike_knee = "unilateral"` the knee went through the impact on
@@ -576,8 +611,14 @@ impl ImposedWalker {
                     }
                 }
                 let touchdown = matches!(imp.kind, ImpactKind::Touchdown { .. });
-                let mut resets = Vec::new();
-                apply_released(w, &mut s, &pre, &released, touchdown, &mut resets);
+                if new_contact {
+                    for u in &released {
+                        release_unilateral(w, &mut s, *u);
+                    }
+                } else {
+                    let mut resets = Vec::new();
+                    apply_released(w, &mut s, &pre, &released, touchdown, &mut resets);
+                }
                 if imp.foot_strike {
                     swap_legs(w, &mut s);
                     s.hybrid.ankle[0] = if self.flat() {
@@ -613,6 +654,17 @@ impl ImposedWalker {
             }
         }
         Ok(())
+    }
+
+    /// The start state of segment `i` of `orbit` (its shape's contacts, projected onto them).
+    pub fn segment_start(&self, orbit: &Orbit, i: usize) -> Result<FullState, ImposedError> {
+        let w = self.walker();
+        let x = orbit.x.get(i).ok_or(ImposedError::Guess {
+            reason: "no such segment",
+        })?;
+        let mut s = self.state(w, i, x)?;
+        Self::project(w, &mut s, &mut Workspace::new())?;
+        Ok(s)
     }
 
     /// The state at the section (just after the foot-strike and the swap, before anything the
@@ -730,4 +782,44 @@ pub fn solve_imposed(
         Some(s) => Ok(s),
         None => shooting::solve(&*model, &orbit, opts),
     }
+}
+
+/// The guard of `transition` at `s` (the end of its segment's flow, `sys` the segment's
+/// phase system at that instant), scaled: a released point's normal force over `M g`, the
+/// knee stop's multiplier over `M g l` (the negative of its reaction), the knee angle
+/// `theta2s - theta2` for the knee lock, the arriving point's height over `l`.
+fn transition_guard(
+    w: &Walker,
+    transition: &Transition,
+    s: &FullState,
+    sys: &mut PhaseSystem<'_>,
+) -> Result<f64, ModelError> {
+    let prm = w.params();
+    let mg = prm.total_mass * prm.gravity;
+    let l = prm.leg_length;
+    let mut force = |row: RowId, scale: f64| -> Result<f64, ModelError> {
+        let y: Vec<f64> = s.q.iter().chain(&s.qd).copied().collect();
+        sys.solve_at(&y)?;
+        let r = sys
+            .constraints()
+            .row_of(row)
+            .ok_or(ModelError::SingularConstraints {
+                row: row.to_string(),
+                value: 0.0,
+            })?;
+        Ok(sys.multipliers()[r] / scale)
+    };
+    Ok(match transition {
+        Transition::Release(set) => match set[0] {
+            Released::Point(leg, pt) => force(RowId::Normal(pt.point(leg)), mg)?,
+            Released::Knee => force(RowId::KneeLock, mg * l)?,
+        },
+        Transition::Impact(imp) => match imp.kind {
+            ImpactKind::KneeLock => {
+                let c = w.coords();
+                s.q[c.theta2s.unwrap_or(c.theta2)] - s.q[c.theta2] - w.params().knee.lock_angle
+            }
+            ImpactKind::Touchdown { leg, point } => w.position(point.point(leg), &s.q)?[1] / l,
+        },
+    })
 }
