@@ -55,7 +55,7 @@
 use biped_model::{Leg, ModelError, Point, RowId, Walker, Workspace};
 use thiserror::Error;
 
-use crate::config::{ArrivalAnkle, ImpulseRule};
+use crate::config::{ArrivalAnkle, HeelStrikeKnee, ImpulseRule};
 use crate::error::PhaseError;
 use crate::hybrid::{AnkleMode, ContactKind, FootContact, FootPoint, HybridState, KneeState};
 use crate::impact::{
@@ -411,6 +411,7 @@ pub fn classify(
         arrival_ankle: ankle,
         tol_impulse,
         impulse_rule: ImpulseRule::All,
+        heel_strike_knee: HeelStrikeKnee::Latched,
     };
     let td = touchdown(walker, state, Leg::Two, FootPoint::Heel, &opts, ws)?;
     let (outcome, impulses) = match td {
@@ -453,6 +454,7 @@ fn held_impulses(
         Leg::Two,
         FootPoint::Heel,
         ankle,
+        HeelStrikeKnee::Latched,
     )?;
     let mut h = arr.hybrid;
     h.contact[0] = trailing.contact[0];
@@ -571,6 +573,7 @@ impl<'w> Scene<'w> {
             arrival_ankle: self.ankle,
             tol_impulse: self.tol_impulse,
             impulse_rule: ImpulseRule::All,
+            heel_strike_knee: HeelStrikeKnee::Latched,
         };
         let state = self.state(phi_deg);
         Ok(

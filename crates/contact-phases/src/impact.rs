@@ -24,14 +24,14 @@ use biped_model::{
     Constraint, ConstraintSet, Leg, ModelError, Point, RowId, Stabilization, Walker, Workspace,
 };
 
-use crate::config::{Arming, ArrivalAnkle, HipSchedule, ImpulseRule};
+use crate::config::{Arming, ArrivalAnkle, HeelStrikeKnee, HipSchedule, ImpulseRule};
 use crate::hybrid::{
     contact_points, release, touch, AnkleMode, ContactKind, FootContact, FootPoint, HybridState,
     KneeState,
 };
 use crate::label::{PaperLabel, PhaseLabel};
 use crate::metrics::energies;
-use crate::phase_system::{ankle_torques, hip_torque, ARM_MARGIN};
+use crate::phase_system::{ankle_torques, hip_torque, PadContext, ARM_MARGIN};
 use crate::section::FullState;
 
 /// A unilateral constraint that the impulse or force check may release.
@@ -268,7 +268,12 @@ pub fn reset_foot(walker: &Walker, state: &mut FullState, leg: Leg) -> Option<f6
     let change = c.foot(leg).map(|f| {
         let before = mechanical_energy(walker, state);
         let s = c.shank(leg);
-        state.q[f] = state.q[s];
+        let offset = walker.shank_offset(leg);
+        state.q[f] = if offset != 0.0 {
+            state.q[s] + offset
+        } else {
+            state.q[s]
+        };
         state.qd[f] = state.qd[s];
         mechanical_energy(walker, state) - before
     });
@@ -344,14 +349,37 @@ pub fn settle_into(
     ws: &mut Workspace,
     out: &mut Settled,
 ) -> Result<(), ModelError> {
+    settle_on_pad_into(walker, schedule, state, None, tol_force, ws, out)
+}
+
+/// [`settle_into`] with the swing heel on its pad (`pad`: its force in the KKT solve, the
+/// pad phase's constraint set; MODEL.md 6b variant 5), or without (`None`: the same).
+pub fn settle_on_pad_into(
+    walker: &Walker,
+    schedule: &HipSchedule,
+    state: &mut FullState,
+    pad: Option<&PadContext>,
+    tol_force: f64,
+    ws: &mut Workspace,
+    out: &mut Settled,
+) -> Result<(), ModelError> {
     let w = walker;
     out.released.clear();
     out.foot_resets.clear();
     out.violation = None;
     for _ in 0..8 {
         let h = state.hybrid;
-        let set = h.constraints(w)?;
-        let tq = ankle_torques(w, &h, &state.q, hip_torque(w, schedule, &h));
+        let hip = match pad {
+            None => hip_torque(w, schedule, &h),
+            Some(p) => p.hip_torque(w, schedule, &h),
+        };
+        let (set, tq) = match pad {
+            None => (h.constraints(w)?, ankle_torques(w, &h, &state.q, hip)),
+            Some(p) => (
+                p.constraints(w, &h)?,
+                p.torques(w, &h, &state.q, &state.qd, hip),
+            ),
+        };
         w.kkt_solve_into(&state.q, &state.qd, &tq, &set, Stabilization::default(), ws)?;
         match worst_unilateral(&h, &set, ws.multipliers(), tol_force) {
             Some(u) => {
@@ -380,6 +408,8 @@ pub fn settle_into(
 pub struct TouchdownOptions {
     /// The arriving ankle during the impact (`sim.arrival_ankle`).
     pub arrival_ankle: ArrivalAnkle,
+    /// The swing knee at a touchdown from the air (`sim.heel_strike_knee`).
+    pub heel_strike_knee: HeelStrikeKnee,
     /// An impulse counts as negative below `-tol_impulse`, N s.
     pub tol_impulse: f64,
     /// Which contacts the impulse may release (`sim.impulse_rule`).
@@ -418,8 +448,10 @@ pub struct TouchdownImpact {
 
 /// The contacts right after `pt` of `leg` touches down at `q` from `pre`, before the impulse:
 /// the contact made ([`touch`], anchored on the ground under the point), the swing knee latched
-/// if the swing foot arrives from the air with the knee on its stop, and the arriving ankle
-/// rigid or not (`arrival_ankle`, MODEL.md 6 and 6b variant 1).
+/// if the swing foot arrives from the air with the knee on its stop (or, under
+/// [`HeelStrikeKnee::Unilateral`], the knee on its stop or latched by C put on its unilateral
+/// stop for the impulse, MODEL.md 6b variant 3), and the arriving ankle rigid or not (`arrival_ankle`, MODEL.md 6 and 6b
+/// variant 1).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Arrival {
     /// The hybrid state with the new contact.
@@ -429,6 +461,21 @@ pub struct Arrival {
     /// The swing foot arrived from the air with its knee flexed (a shank release, if the
     /// touchdown is an impact).
     pub knee_free: bool,
+    /// The swing knee enters the impact on its unilateral stop (`heel_strike_knee =
+    /// "unilateral"`): the impulse rule may release it (the impact flexes the knee); if the
+    /// impact leaves it on its stop, [`Arrival::latch_knee`] latches it.
+    pub knee_on_stop: bool,
+}
+
+impl Arrival {
+    /// After the impact: a swing knee that entered it on its unilateral stop
+    /// ([`Arrival::knee_on_stop`]) and was not released is latched, as under the default
+    /// `latched` rule; a released one stays free. Nothing otherwise.
+    pub fn latch_knee(&self, post: &mut HybridState) {
+        if self.knee_on_stop && post.knee == KneeState::Stop {
+            post.knee = KneeState::Latched;
+        }
+    }
 }
 
 /// See [`Arrival`].
@@ -439,6 +486,7 @@ pub fn arrival(
     leg: Leg,
     pt: FootPoint,
     arrival_ankle: ArrivalAnkle,
+    heel_strike_knee: HeelStrikeKnee,
 ) -> Result<Arrival, ModelError> {
     let w = walker;
     let i = leg.index();
@@ -454,7 +502,13 @@ pub fn arrival(
     // ground), which is no impact at all (MODEL.md 6), whatever the knee does.
     let swing_arrives = leg == Leg::Two && from_air && knees;
     let knee_free = swing_arrives && h.knee == KneeState::Free;
-    if swing_arrives && h.knee == KneeState::Stop {
+    // The knee, latched by C or still on its stop, enters the impact latched (the default)
+    // or on its unilateral stop (MODEL.md 6b variant 3).
+    let knee_on_stop =
+        swing_arrives && !knee_free && heel_strike_knee == HeelStrikeKnee::Unilateral;
+    if knee_on_stop {
+        h.knee = KneeState::Stop;
+    } else if swing_arrives && h.knee == KneeState::Stop {
         h.knee = KneeState::Latched;
     }
     let other_flat = matches!(h.contact[1 - i], FootContact::Flat { .. });
@@ -469,6 +523,7 @@ pub fn arrival(
         hybrid: h,
         rigid_ankle,
         knee_free,
+        knee_on_stop,
     })
 }
 
@@ -499,11 +554,21 @@ pub fn touchdown(
             return Ok(Touchdown::Scuff);
         }
     }
+    let arr = arrival(
+        w,
+        &pre,
+        q,
+        leg,
+        pt,
+        opts.arrival_ankle,
+        opts.heel_strike_knee,
+    )?;
     let Arrival {
         hybrid: h,
         rigid_ankle,
         knee_free,
-    } = arrival(w, &pre, q, leg, pt, opts.arrival_ankle)?;
+        ..
+    } = arr;
     let kinetic_before = w.kinetic_energy(q, &state.qd)?;
     let impact = ImpactOptions {
         post: opts.impulse_rule.into(),
@@ -517,11 +582,21 @@ pub fn touchdown(
     if knee_free {
         return Ok(Touchdown::ShankRelease);
     }
+    arr.latch_knee(&mut outcome.hybrid);
     let foot_strike = leg == Leg::Two
         && matches!(
             outcome.hybrid.contact[1],
             FootContact::Flat { .. } | FootContact::Point { .. }
         );
+    if foot_strike
+        && opts.heel_strike_knee == HeelStrikeKnee::Unilateral
+        && w.coords().theta2s.is_some()
+        && outcome.hybrid.knee == KneeState::Free
+    {
+        // A knee the heel-strike flexed and C has not latched again: the leg swap needs the
+        // new stance leg rigid at its lock (on its stop or latched).
+        return Ok(Touchdown::ShankRelease);
+    }
     if from_air && w.coords().foot(leg).is_some() {
         // The arriving ankle was rigid for the impact; from now on it is a spring (mode 1).
         outcome.hybrid.ankle[i] = AnkleMode::Loading;
@@ -565,15 +640,18 @@ pub fn apply_released(
 }
 
 /// The leg swap at foot-strike (MODEL.md 6): leg 2 becomes the rigid stance leg, leg 1 the
-/// swing leg with its knee on the stop; feet and ankle modes go with their legs.
+/// swing leg with its knee on the stop; feet and ankle modes go with their legs. With a
+/// knee-lock angle (MODEL.md 6b variant 4) both legs are bent at it: the new swing shank is at
+/// the old stance thigh's angle plus the lock angle.
 pub fn swap_legs(walker: &Walker, state: &mut FullState) {
     let c = *walker.coords();
-    for v in [&mut state.q, &mut state.qd] {
+    let lock = walker.params().knee.lock_angle;
+    for (v, offset) in [(&mut state.q, lock), (&mut state.qd, 0.0)] {
         let (t1, t2) = (v[c.theta1], v[c.theta2]);
         v[c.theta1] = t2;
         v[c.theta2] = t1;
         if let Some(i) = c.theta2s {
-            v[i] = t1;
+            v[i] = if offset != 0.0 { t1 + offset } else { t1 };
         }
         if let (Some(a), Some(b)) = (c.theta1f, c.theta2f) {
             v.swap(a, b);

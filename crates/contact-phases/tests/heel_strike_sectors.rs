@@ -178,8 +178,16 @@ fn the_trailing_foot_passes_no_moment_about_its_ankle() {
                 );
                 // The angular momentum about the arriving heel.
                 let state = scene.state(phi);
-                let arr =
-                    arrival(&w, &state.hybrid, &state.q, Leg::Two, FootPoint::Heel, mode).unwrap();
+                let arr = arrival(
+                    &w,
+                    &state.hybrid,
+                    &state.q,
+                    Leg::Two,
+                    FootPoint::Heel,
+                    mode,
+                    Default::default(),
+                )
+                .unwrap();
                 let opts = ImpactOptions {
                     post: PostImpactSet::Imposed,
                     tol_impulse: 0.0,

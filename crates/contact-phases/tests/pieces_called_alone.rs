@@ -155,6 +155,7 @@ fn the_impulse_rule_releases_the_tensile_heel() {
     };
     let td = TouchdownOptions {
         arrival_ankle: ArrivalAnkle::Rigid,
+        heel_strike_knee: Default::default(),
         tol_impulse: 1e-9,
         impulse_rule: ImpulseRule::All,
     };
@@ -215,6 +216,7 @@ fn the_new_contact_rule_keeps_the_persisting_contacts_through_the_impulse() {
         arrival_ankle: ArrivalAnkle::Rigid,
         tol_impulse: 1e-9,
         impulse_rule: ImpulseRule::NewContact,
+        heel_strike_knee: Default::default(),
     };
     let mut ws = Workspace::new();
     let Touchdown::Impact(hit) =
@@ -285,6 +287,7 @@ fn the_new_contact_rule_reduces_to_the_paper_rule_when_nothing_pulls() {
                     arrival_ankle: ArrivalAnkle::Rigid,
                     tol_impulse: 1e-9,
                     impulse_rule: rule,
+                    heel_strike_knee: Default::default(),
                 };
                 touchdown(w, &state, Leg::Two, FootPoint::Heel, &td, ws).unwrap()
             };

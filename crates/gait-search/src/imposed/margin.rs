@@ -315,7 +315,10 @@ impl ImposedWalker {
                             }
                         }
                         KneeState::Free => {
-                            record(Quantity::KneeFlexion, st.q[c.theta2] - st.q[i2s])
+                            let lock = w.params().knee.lock_angle;
+                            // lock - kappa, as theta2 - (theta2s - lock) (exactly the
+                            // straight knee's theta2 - theta2s when the lock angle is 0).
+                            record(Quantity::KneeFlexion, st.q[c.theta2] - (st.q[i2s] - lock))
                         }
                         KneeState::Latched => {}
                     }

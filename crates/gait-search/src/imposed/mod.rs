@@ -534,6 +534,7 @@ impl ImposedWalker {
             Transition::Impact(imp) => {
                 let pre = s.hybrid;
                 let mut h = pre;
+                let mut arr = None;
                 let (arriving, mut rigid, from_air) = match imp.kind {
                     ImpactKind::KneeLock => {
                         h.knee = KneeState::Latched;
@@ -541,9 +542,18 @@ impl ImposedWalker {
                     }
                     ImpactKind::Touchdown { leg, point } => {
                         let from_air = pre.contact[leg.index()] == FootContact::Air;
-                        let arr = arrival(w, &pre, &s.q, leg, point, cfg.sim.arrival_ankle)?;
-                        h = arr.hybrid;
-                        let rigid = arr.rigid_ankle;
+                        let a = arrival(
+                            w,
+                            &pre,
+                            &s.q,
+                            leg,
+                            point,
+                            cfg.sim.arrival_ankle,
+                            cfg.sim.heel_strike_knee,
+                        )?;
+                        h = a.hybrid;
+                        let rigid = a.rigid_ankle;
+                        arr = Some(a);
                         (Some((leg, point)), rigid, from_air)
                     }
                 };
@@ -588,6 +598,12 @@ impl ImposedWalker {
                         new_contact_only: new_contact
                             .then(|| arriving.map(|(leg, pt)| pt.point(leg))),
                     });
+                }
+                // Under `heel_strike_knee = "unilateral"` the knee went through the impact on
+                // its stop (the trace keeps it there, so the margin checks its impulse's sign);
+                // held, it is latched from here.
+                if let Some(a) = &arr {
+                    a.latch_knee(&mut s.hybrid);
                 }
                 if let ImpactKind::Touchdown { leg, .. } = imp.kind {
                     if from_air && w.coords().foot(leg).is_some() {
@@ -801,7 +817,7 @@ fn transition_guard(
         Transition::Impact(imp) => match imp.kind {
             ImpactKind::KneeLock => {
                 let c = w.coords();
-                s.q[c.theta2s.unwrap_or(c.theta2)] - s.q[c.theta2]
+                s.q[c.theta2s.unwrap_or(c.theta2)] - s.q[c.theta2] - w.params().knee.lock_angle
             }
             ImpactKind::Touchdown { leg, point } => w.position(point.point(leg), &s.q)?[1] / l,
         },
