@@ -13,7 +13,9 @@ use clap::{Args, ValueEnum};
 use contact_phases::impact::release_unilateral;
 use contact_phases::record::sequence_text;
 use contact_phases::sequence::{Released, SequenceSpec};
-use contact_phases::{ArrivalAnkle, FullState, ImpulseRule, Simulator, Unilateral, WalkerConfig};
+use contact_phases::{
+    ArrivalAnkle, FullState, HeelStrikeKnee, ImpulseRule, Simulator, Unilateral, WalkerConfig,
+};
 use gait_search::imposed::{survey, ImposedWalker, SurveyOptions};
 use rayon::prelude::*;
 use serde_json::{json, Value};
@@ -33,6 +35,15 @@ pub enum Variant {
     SpringAnkle,
     /// Both.
     NewContactSpringAnkle,
+    /// Feet with their own inertia: a uniform rod of the foot's mass and length,
+    /// `m_f l_f^2 / 12` about its CoM (6b variant 2).
+    FootInertia,
+    /// The swing knee on its unilateral stop at heel-strike, so the impulse may flex it (6b
+    /// variant 3).
+    UnilateralKnee,
+    /// The knee locks at 0.1 rad of flexion, not straight (6b variant 4: the paper's
+    /// "relatively small angle").
+    LockAngle,
 }
 
 impl Variant {
@@ -42,17 +53,31 @@ impl Variant {
             Variant::NewContact => "new-contact",
             Variant::SpringAnkle => "spring-ankle",
             Variant::NewContactSpringAnkle => "new-contact-spring-ankle",
+            Variant::FootInertia => "foot-inertia",
+            Variant::UnilateralKnee => "unilateral-knee",
+            Variant::LockAngle => "lock-angle",
         }
     }
+    /// Set the variant on `cfg` (after its total mass is set).
     fn apply(self, cfg: &mut WalkerConfig) {
         let (rule, ankle) = match self {
-            Variant::Paper => (ImpulseRule::All, ArrivalAnkle::Rigid),
             Variant::NewContact => (ImpulseRule::NewContact, ArrivalAnkle::Rigid),
             Variant::SpringAnkle => (ImpulseRule::All, ArrivalAnkle::Spring),
             Variant::NewContactSpringAnkle => (ImpulseRule::NewContact, ArrivalAnkle::Spring),
+            _ => (ImpulseRule::All, ArrivalAnkle::Rigid),
         };
         cfg.sim.impulse_rule = rule;
         cfg.sim.arrival_ankle = ankle;
+        let w = &mut cfg.walker;
+        match self {
+            Variant::FootInertia => {
+                let m = w.total_mass * w.foot.mass;
+                w.foot.inertia = m * w.foot.length * w.foot.length / 12.0;
+            }
+            Variant::UnilateralKnee => cfg.sim.heel_strike_knee = HeelStrikeKnee::Unilateral,
+            Variant::LockAngle => w.knee.lock_angle = -0.1,
+            _ => {}
+        }
     }
 }
 

@@ -62,3 +62,39 @@ fn bad_survey_input_names_the_flag() {
         assert!(err.contains(flag), "{args:?}: {err}");
     }
 }
+
+#[test]
+fn every_variant_runs() {
+    let (code, out, err) = biped(&[
+        "survey",
+        "--gaits",
+        "3",
+        "--mass",
+        "10",
+        "--variants",
+        "spring-ankle,new-contact-spring-ankle,foot-inertia,unilateral-knee,lock-angle",
+        "--flows",
+        "2",
+        "--candidates",
+        "0",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: Value = serde_json::from_str(&out).unwrap();
+    let names: Vec<&str> = v
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["variant"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "spring-ankle",
+            "new-contact-spring-ankle",
+            "foot-inertia",
+            "unilateral-knee",
+            "lock-angle"
+        ]
+    );
+}
