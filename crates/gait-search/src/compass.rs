@@ -63,12 +63,46 @@
 //! engine is checked, not assumed: the new contact's normal impulse must push and the trailing
 //! foot must leave the ground; otherwise the step is outside this reduced path and fails with
 //! [`FailureKind::Numerical`] saying so (use [`crate::WalkerMap`] there).
+//!
+//! # Jacobian by the variational equations
+//! [`CompassGait::linearized_step`] (and [`StepMap::variational_jacobian`]) integrates
+//! `Phi = dx/dz` (`Phi(0) = I`: the section is the full state) with the state, and applies the
+//! saltation matrix at foot-strike ([`crate::jacobian`] for the method and sources). With
+//! `M(theta) w' = F(theta, w)` as above, `M` depends on `d = theta1 - theta2` only through
+//! `M12 = -l S cos d`, so (`a = (w1', w2')`)
+//!
+//! ```text
+//! da/dtheta1 = M^-1 (dF/dtheta1 - l S sin d (a2, a1)),
+//! da/dtheta2 = M^-1 (dF/dtheta2 + l S sin d (a2, a1)),   da/dw = M^-1 dF/dw,
+//! dF1/dtheta1 =  l S cos d w2^2 + g A cos(theta1 - gamma),  dF1/dtheta2 = -l S cos d w2^2,
+//! dF2/dtheta1 = -l S cos d w1^2,  dF2/dtheta2 = l S cos d w1^2 - g S cos(theta2 - gamma),
+//! dF1/dw2 = 2 l S sin d w2,  dF2/dw1 = -2 l S sin d w1,  dF1/dw1 = dF2/dw2 = 0
+//! ```
+//!
+//! (checked against differences of the accelerations in a unit test). The strike guard
+//! `g = l (cos theta1 - cos theta2)` has `g_x = l (-sin theta1, sin theta2, 0, 0)`; the
+//! arming and scuff events change neither the state nor the vector field (identity saltation).
+//! The reset `R(x-) = (theta2, theta1, w2+, w1+)` is the leg swap after the impact law; the
+//! post-impact rates are linear in the pre-impact rates (both momenta are linear in the
+//! velocities), so their derivatives with respect to `(w1, w2)` are the impact law applied to
+//! unit rates, exactly. Their derivatives with respect to the angles go through a 2 x 2 solve
+//! of sums over the point masses; they are taken by a fourth-order central difference of the
+//! reset alone, `(-R(x + 2h) + 8 R(x + h) - 8 R(x - h) + R(x - 2h)) / (12 h)` with
+//! `h = 1e-3` rad: truncation `h^4 |R^(5)| / 30 ~ 1e-13`, rounding `~eps |R| / h ~ 1e-13`,
+//! far below the integration error and the `1e-7` to which the result is checked against
+//! differences of the whole map, and it leaves the impact law in one place (the function the
+//! step map itself applies) instead of a hand-differentiated copy of it.
 
 use contact_phases::{Arming, FailureKind, Method, TouchdownRule, WalkerConfig, ARM_MARGIN};
 use integrators::{
     Advance, Direction, EventOptions, Guard, Solver, SolverOptions, Stepper, System,
 };
+use nalgebra::DMatrix;
 
+use crate::jacobian::{
+    event_sensitivity, grazing, variational_solver, EventSensitivity, JacobianMethod, Linearizable,
+    Linearization, Variational,
+};
 use crate::map::{check_section, numerical, MapFailure, MapStep, StepMap};
 
 /// How far the swing ankle is ahead of the stance ankle, `l (sin theta2 - sin theta1)`, less
@@ -157,6 +191,17 @@ pub struct CompassStep {
     pub rhs_evals: usize,
 }
 
+/// One compass-gait step with its first-order sensitivities.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CompassLinearStep {
+    /// The step (as [`CompassGait::step`], integrated with the sensitivities).
+    pub step: CompassStep,
+    /// `dP/dz`, 4 x 4.
+    pub jacobian: DMatrix<f64>,
+    /// The foot-strike event's saltation matrix, `dT/dz` and `dx+/dz`.
+    pub event: EventSensitivity,
+}
+
 /// The compass gait's foot-strike step map in reduced coordinates. Immutable and `Sync`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CompassGait {
@@ -222,6 +267,74 @@ impl CompassParams {
         let f2 = -l * s * sd * w1 * w1 - g * s * (th2 - self.slope).sin();
         let det = m11 * m22 - m12 * m12;
         [(m22 * f1 - m12 * f2) / det, (m11 * f2 - m12 * f1) / det]
+    }
+
+    /// `d(w1', w2')/d(theta1, theta2, w1, w2)` at `y` (module docs), with the accelerations.
+    fn acceleration_jacobian(&self, y: &[f64]) -> ([f64; 2], [[f64; 4]; 2]) {
+        let acc = self.accelerations(y);
+        let (th1, th2, w1, w2) = (y[0], y[1], y[2], y[3]);
+        let (l, g, s) = (self.leg_length, self.gravity, self.leg_first_moment);
+        let (sd, cd) = (th1 - th2).sin_cos();
+        let m11 = self.m11();
+        let m12 = -l * s * cd;
+        let m22 = self.leg_inertia;
+        let det = m11 * m22 - m12 * m12;
+        let solve = |r: [f64; 2]| {
+            [
+                (m22 * r[0] - m12 * r[1]) / det,
+                (m11 * r[1] - m12 * r[0]) / det,
+            ]
+        };
+        let lss = l * s * sd;
+        let lsc = l * s * cd;
+        let d1 = solve([
+            lsc * w2 * w2 + g * self.a() * (th1 - self.slope).cos() - lss * acc[1],
+            -lsc * w1 * w1 - lss * acc[0],
+        ]);
+        let d2 = solve([
+            -lsc * w2 * w2 + lss * acc[1],
+            lsc * w1 * w1 - g * s * (th2 - self.slope).cos() + lss * acc[0],
+        ]);
+        let d3 = solve([0.0, -2.0 * lss * w1]);
+        let d4 = solve([2.0 * lss * w2, 0.0]);
+        (
+            acc,
+            [[d1[0], d2[0], d3[0], d4[0]], [d1[1], d2[1], d3[1], d4[1]]],
+        )
+    }
+
+    /// The reset at foot-strike, `R(x-) = (theta2, theta1, w2+, w1+)` (impact and leg swap).
+    fn reset(&self, y: &[f64; 4]) -> [f64; 4] {
+        let ([a, b], _, _) = self.impact(y);
+        [y[1], y[0], b, a]
+    }
+
+    /// `R_x` (module docs: exact in the rates by linearity, a fourth-order difference in the
+    /// angles), row-major.
+    fn reset_jacobian(&self, y: &[f64; 4]) -> [f64; 16] {
+        let mut r = [0.0; 16];
+        r[1] = 1.0;
+        r[4] = 1.0;
+        const H: f64 = 1e-3;
+        for j in 0..2 {
+            let at = |k: f64| {
+                let mut x = *y;
+                x[j] += k * H;
+                self.reset(&x)
+            };
+            let (p2, p1, m1, m2) = (at(2.0), at(1.0), at(-1.0), at(-2.0));
+            for i in 2..4 {
+                r[4 * i + j] = (-p2[i] + 8.0 * p1[i] - 8.0 * m1[i] + m2[i]) / (12.0 * H);
+            }
+        }
+        for j in 2..4 {
+            let mut x = [y[0], y[1], 0.0, 0.0];
+            x[j] = 1.0;
+            let unit = self.reset(&x);
+            r[8 + j] = unit[2];
+            r[12 + j] = unit[3];
+        }
+        r
     }
 
     /// The stance foot's normal reaction, N (module docs).
@@ -294,6 +407,23 @@ impl CompassParams {
         // The trailing foot after the impact: v_h + l a du1.
         let trailing_vy = vh_after[1] + l * a * du1[1];
         ([a, b], impulse, trailing_vy)
+    }
+}
+
+impl AsMut<Dynamics> for Dynamics {
+    fn as_mut(&mut self) -> &mut Dynamics {
+        self
+    }
+}
+
+impl Linearizable for Dynamics {
+    fn jacobian(&mut self, _t: f64, y: &[f64], a: &mut [f64]) {
+        let (_, d) = self.p.acceleration_jacobian(y);
+        a.fill(0.0);
+        a[2] = 1.0;
+        a[4 + 3] = 1.0;
+        a[8..12].copy_from_slice(&d[0]);
+        a[12..16].copy_from_slice(&d[1]);
     }
 }
 
@@ -480,11 +610,9 @@ impl CompassGait {
         &self.start
     }
 
-    /// One step from the section state `z = (theta1, theta2, dtheta1, dtheta2)`.
-    pub fn step(&self, z: &[f64]) -> Result<CompassStep, MapFailure> {
-        check_section(z, 4)?;
+    fn solver_options(&self) -> SolverOptions {
         let o = &self.opts;
-        let solver = Solver::new(&SolverOptions {
+        SolverOptions {
             method: o.method.into(),
             rtol: o.rtol,
             atol: o.atol,
@@ -494,22 +622,71 @@ impl CompassGait {
                 ..EventOptions::default()
             },
             ..SolverOptions::default()
-        });
-        self.run(solver.map_err(|e| numerical(0.0, e))?, z)
+        }
     }
 
-    fn run(&self, mut solver: Solver, z: &[f64]) -> Result<CompassStep, MapFailure> {
-        let y0 = [z[0], z[1], z[2], z[3]];
-        let l = self.p.leg_length;
-        let mut sys = Dynamics {
+    fn dynamics(&self, z: &[f64]) -> Dynamics {
+        Dynamics {
             p: self.p,
             fall: self.opts.fall_angle,
             stop_energy: self.opts.stop_energy,
-            armed: ahead(l, z) >= 0.0,
+            armed: ahead(self.p.leg_length, z) >= 0.0,
+        }
+    }
+
+    /// One step from the section state `z = (theta1, theta2, dtheta1, dtheta2)`.
+    pub fn step(&self, z: &[f64]) -> Result<CompassStep, MapFailure> {
+        check_section(z, 4)?;
+        let solver = Solver::new(&self.solver_options()).map_err(|e| numerical(0.0, e))?;
+        let mut sys = self.dynamics(z);
+        self.run(solver, &mut sys, z).map(|(s, _)| s)
+    }
+
+    /// One step from `z` with `dP/dz` by the variational equations and the foot-strike
+    /// saltation matrix (module docs). One integration of the 20-dimensional augmented system
+    /// (state and `Phi`, 4 x 4), the sensitivities outside error control.
+    pub fn linearized_step(&self, z: &[f64]) -> Result<CompassLinearStep, MapFailure> {
+        check_section(z, 4)?;
+        let mut y0 = z.to_vec();
+        for j in 0..4 {
+            y0.extend((0..4).map(|i| if i == j { 1.0 } else { 0.0 }));
+        }
+        let solver =
+            variational_solver(&self.solver_options(), 4, 20).map_err(|e| numerical(0.0, e))?;
+        let mut sys = Variational::new(self.dynamics(z), 4);
+        let (step, y) = self.run(solver, &mut sys, &y0)?;
+        let before = step.before;
+        let phi = DMatrix::from_column_slice(4, 4, &y[4..20]);
+        let r_x = DMatrix::from_row_slice(4, 4, &self.p.reset_jacobian(&before));
+        let field = |x: &[f64; 4]| {
+            let [a1, a2] = self.p.accelerations(x);
+            [x[2], x[3], a1, a2]
         };
+        let (f_minus, f_plus) = (field(&before), field(&step.z));
+        let l = self.p.leg_length;
+        let g_x = [-l * before[0].sin(), l * before[1].sin(), 0.0, 0.0];
+        let event = event_sensitivity(&r_x, &f_minus, &f_plus, &g_x, &phi)
+            .map_err(|rate| grazing(step.step_time, rate))?;
+        Ok(CompassLinearStep {
+            step,
+            jacobian: event.state.clone(),
+            event,
+        })
+    }
+
+    /// Integrates `sys` (the walker, or the walker with its variational equations) from `y0`
+    /// (its first 4 components are `z`) to foot-strike: the step and the full state at the
+    /// strike.
+    fn run<S: System + AsMut<Dynamics>>(
+        &self,
+        mut solver: Solver,
+        sys: &mut S,
+        y0: &[f64],
+    ) -> Result<(CompassStep, Vec<f64>), MapFailure> {
+        let l = self.p.leg_length;
         let t_end = self.opts.max_step_time;
         let fail = |kind, t, detail: String| Err(MapFailure::StepFailed { kind, t, detail });
-        let n0 = self.p.normal_force(&y0);
+        let n0 = self.p.normal_force(&y0[..4]);
         if n0.is_nan() || n0 <= 0.0 {
             // The general engine's force check at the start of a phase: the foot lets go.
             return fail(
@@ -520,12 +697,10 @@ impl CompassGait {
                 ),
             );
         }
-        solver
-            .init(&mut sys, 0.0, &y0)
-            .map_err(|e| numerical(0.0, e))?;
+        solver.init(sys, 0.0, y0).map_err(|e| numerical(0.0, e))?;
         let mut arming_time = 0.0;
         loop {
-            let event = match solver.advance(&mut sys, t_end, &mut ()) {
+            let event = match solver.advance(sys, t_end, &mut ()) {
                 Ok(Advance::Event(e)) => e,
                 // (`()` never interrupts.)
                 Ok(Advance::StopTime | Advance::Interrupted) => {
@@ -539,20 +714,20 @@ impl CompassGait {
             };
             let y = &event.y;
             match event.guard {
-                G_STRIKE if !sys.armed => {
+                G_STRIKE if !sys.as_mut().armed => {
                     arming_time = event.t;
-                    sys.armed = true;
+                    sys.as_mut().armed = true;
                     solver
-                        .reset(&mut sys, event.t, &event.y)
+                        .reset(sys, event.t, &event.y)
                         .map_err(|e| numerical(event.t, e))?;
                 }
                 G_STRIKE if ahead(l, y) < 0.0 => {
                     // The general engine's scuff rule: a swing foot back at ground level
                     // under or behind the stance foot (the swing leg flying back) is no
                     // strike; the foot is disarmed until its ankle is ahead again.
-                    sys.armed = false;
+                    sys.as_mut().armed = false;
                     solver
-                        .reset(&mut sys, event.t, &event.y)
+                        .reset(sys, event.t, &event.y)
                         .map_err(|e| numerical(event.t, e))?;
                 }
                 G_STRIKE => {
@@ -571,7 +746,7 @@ impl CompassGait {
                     }
                     let after = [y[1], y[0], b, a];
                     let loss = self.p.kinetic_energy(&before) - self.p.kinetic_energy(&after);
-                    return Ok(CompassStep {
+                    let step = CompassStep {
                         z: after,
                         before,
                         step_time: event.t,
@@ -580,7 +755,8 @@ impl CompassGait {
                         impact_loss: loss,
                         normal_impulse: impulse,
                         rhs_evals: solver.stats().rhs_evals,
-                    });
+                    };
+                    return Ok((step, event.y));
                 }
                 G_RUNNING => {
                     return fail(
@@ -630,5 +806,77 @@ impl StepMap for CompassGait {
             step_length: s.step_length,
             record: None,
         })
+    }
+
+    fn variational_jacobian(&self, z: &[f64]) -> Option<Result<Linearization, MapFailure>> {
+        Some(self.linearized_step(z).map(|l| Linearization {
+            step: MapStep {
+                z: l.step.z.to_vec(),
+                step_time: l.step.step_time,
+                step_length: l.step.step_length,
+                record: None,
+            },
+            jacobian: l.jacobian,
+            method: JacobianMethod::Variational,
+            evaluations: 1,
+        }))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn preset() -> CompassGait {
+        CompassGait::from_config(&WalkerConfig::preset("compass-gait").unwrap()).unwrap()
+    }
+
+    #[test]
+    fn acceleration_jacobian_matches_differences() {
+        let p = *preset().params();
+        for y in [
+            [0.27, -0.27, -1.09, -0.38],
+            [0.1, 0.2, -0.8, 1.5],
+            [-0.3, 0.25, 0.4, -2.0],
+        ] {
+            let (_, d) = p.acceleration_jacobian(&y);
+            for j in 0..4 {
+                let h = 1e-6;
+                let (mut yp, mut ym) = (y, y);
+                yp[j] += h;
+                ym[j] -= h;
+                let (ap, am) = (p.accelerations(&yp), p.accelerations(&ym));
+                for i in 0..2 {
+                    let fd = (ap[i] - am[i]) / (2.0 * h);
+                    assert!(
+                        (d[i][j] - fd).abs() < 1e-8,
+                        "da{i}/dy{j} at {y:?}: {} vs {fd}",
+                        d[i][j]
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn reset_jacobian_matches_plain_differences() {
+        let p = *preset().params();
+        let y = [0.27, -0.27, -1.09, -0.38];
+        let r = p.reset_jacobian(&y);
+        for j in 0..4 {
+            let h = 1e-6;
+            let (mut yp, mut ym) = (y, y);
+            yp[j] += h;
+            ym[j] -= h;
+            let (rp, rm) = (p.reset(&yp), p.reset(&ym));
+            for i in 0..4 {
+                let fd = (rp[i] - rm[i]) / (2.0 * h);
+                assert!(
+                    (r[4 * i + j] - fd).abs() < 1e-8,
+                    "dR{i}/dy{j}: {} vs {fd}",
+                    r[4 * i + j]
+                );
+            }
+        }
     }
 }

@@ -24,7 +24,10 @@
 //!   builds a [`WalkerMap`], [`CompassMapOptions`] a [`CompassGait`], and any closure
 //!   `Fn(&WalkerConfig) -> Result<M, BuildError>` whatever map it returns;
 //! - [`find_fixed_point`], [`NewtonOptions`], [`FixedPoint`], [`NewtonError`] ([`newton`]):
-//!   damped Newton with central-difference Jacobians;
+//!   damped Newton with Jacobians by the variational equations or central differences;
+//! - [`StepMap::jacobian`], [`JacobianMethod`], [`Linearization`] ([`jacobian`]): `dP/dz` by
+//!   central differences for every map, by variational equations with saltation matrices for
+//!   the simplest walker and the reduced compass gait;
 //! - [`floquet()`], [`Floquet`], [`Multiplier`] ([`floquet`](mod@floquet));
 //! - [`continuation`]: fixed points continued along a configuration field ([`params`]: fields
 //!   by path, ties between them); [`basin`]: basin-of-attraction slices; [`atlas`]: gait maps
@@ -69,6 +72,7 @@ pub mod foot_strike_map;
 pub mod general_section_map;
 pub mod grid;
 pub mod imposed;
+pub mod jacobian;
 pub mod map;
 pub mod newton;
 pub mod params;
@@ -83,6 +87,10 @@ pub use factory::{BuildError, CompassMapOptions, MapFactory};
 pub use floquet::{floquet, Floquet, FloquetError, Multiplier};
 pub use foot_strike_map::{WalkerMap, WalkerMapOptions};
 pub use general_section_map::SectionMap;
+pub use jacobian::{
+    central_differences, event_sensitivity, EventSensitivity, JacobianError, JacobianMethod,
+    JacobianOptions, Linearization,
+};
 pub use map::{check_section, MapFailure, MapStep, StepMap};
 pub use newton::{
     difference_jacobian, find_fixed_point, FixedPoint, NewtonError, NewtonOptions, Stage,

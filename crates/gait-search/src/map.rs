@@ -10,6 +10,8 @@
 use contact_phases::{FailureKind, StepRecord};
 use serde::Serialize;
 
+use crate::jacobian::{linearize, JacobianError, JacobianOptions, Linearization};
+
 /// A walker as a map on its Poincare section.
 ///
 /// `Sync` so that sweeps (basins, atlases) can evaluate one map from several threads: an
@@ -24,6 +26,21 @@ pub trait StepMap: Sync {
 
     /// One step: from the section state `z` to the next section crossing, `z -> P(z)`.
     fn apply(&self, z: &[f64]) -> Result<MapStep, MapFailure>;
+
+    /// The step from `z` with `dP/dz` by the map's variational equations and saltation
+    /// matrices ([`crate::jacobian`]), `None` (the default) for a map that has none.
+    /// Implement this, not [`StepMap::jacobian`].
+    fn variational_jacobian(&self, _z: &[f64]) -> Option<Result<Linearization, MapFailure>> {
+        None
+    }
+
+    /// The step from `z` with `dP/dz`, by `opts.method`: the variational equations where the
+    /// map has them ([`StepMap::variational_jacobian`]; [`crate::JacobianMethod::Auto`],
+    /// [`crate::JacobianMethod::Variational`]), else central differences (`2 dim + 1`
+    /// evaluations of the map). Every map has it.
+    fn jacobian(&self, z: &[f64], opts: &JacobianOptions) -> Result<Linearization, JacobianError> {
+        linearize(self, z, opts, None)
+    }
 }
 
 impl<M: StepMap + ?Sized> StepMap for &M {
@@ -36,6 +53,9 @@ impl<M: StepMap + ?Sized> StepMap for &M {
     fn apply(&self, z: &[f64]) -> Result<MapStep, MapFailure> {
         (**self).apply(z)
     }
+    fn variational_jacobian(&self, z: &[f64]) -> Option<Result<Linearization, MapFailure>> {
+        (**self).variational_jacobian(z)
+    }
 }
 
 impl<M: StepMap + ?Sized> StepMap for Box<M> {
@@ -47,6 +67,9 @@ impl<M: StepMap + ?Sized> StepMap for Box<M> {
     }
     fn apply(&self, z: &[f64]) -> Result<MapStep, MapFailure> {
         (**self).apply(z)
+    }
+    fn variational_jacobian(&self, z: &[f64]) -> Option<Result<Linearization, MapFailure>> {
+        (**self).variational_jacobian(z)
     }
 }
 

@@ -26,11 +26,21 @@
 //! `|(J_fd - I)^-1 (J - J_fd)| << 1`, which any of these gives (quadratic convergence down to
 //! the map's accuracy, `tests/newton_quadratic_convergence.rs`).
 //!
+//! # The Jacobian by the variational equations
+//! With [`NewtonOptions::jacobian`] at its default [`JacobianMethod::Auto`], a map with
+//! variational equations ([`StepMap::variational_jacobian`]: [`crate::SimplestWalker`],
+//! [`crate::CompassGait`]) gives `dP/dz` from one augmented step instead of `2 dim`
+//! difference steps ([`crate::jacobian`]), exact to the integrator's accuracy;
+//! [`JacobianMethod::Differences`] keeps the differences above for every map.
+//!
 //! The final Jacobian, at the accepted `z*`, is returned for the Floquet multipliers
 //! ([`crate::floquet()`]).
 
 use nalgebra::{DMatrix, DVector};
 
+use crate::jacobian::{
+    central_differences, linearize, JacobianError, JacobianMethod, JacobianOptions,
+};
 use crate::map::{residual, MapFailure, MapStep, StepMap};
 
 /// Options of [`find_fixed_point`].
@@ -50,6 +60,9 @@ pub struct NewtonOptions {
     /// Largest Newton step `|d|_inf` taken (a longer direction is scaled down to it first;
     /// default `f64::INFINITY`, i.e. no cap).
     pub max_step: f64,
+    /// How `dP/dz` is computed (default [`JacobianMethod::Auto`]: the variational equations
+    /// where the map has them, else central differences with `rel_step`).
+    pub jacobian: JacobianMethod,
 }
 
 impl Default for NewtonOptions {
@@ -61,6 +74,7 @@ impl Default for NewtonOptions {
             min_damping: 1.0 / 4096.0,
             armijo: 1e-4,
             max_step: f64::INFINITY,
+            jacobian: JacobianMethod::Auto,
         }
     }
 }
@@ -106,6 +120,8 @@ pub enum Stage {
         /// The column (section coordinate) being differenced.
         column: usize,
     },
+    /// In the step of the variational equations.
+    Variational,
 }
 
 impl std::fmt::Display for Stage {
@@ -115,6 +131,7 @@ impl std::fmt::Display for Stage {
             Stage::Jacobian { column } => {
                 write!(f, "at a difference point of Jacobian column {column}")
             }
+            Stage::Variational => write!(f, "in the variational step"),
         }
     }
 }
@@ -133,6 +150,9 @@ pub enum NewtonError {
         /// The allowed range.
         reason: &'static str,
     },
+    /// [`JacobianMethod::Variational`] was asked of a map without variational equations.
+    #[error("this step map has no variational equations (use the differences Jacobian)")]
+    NoVariationalJacobian,
     /// The step map failed where Newton needs its value.
     #[error("the step map failed {stage} (z = {z:?}): {failure}")]
     StepFailed {
@@ -203,8 +223,11 @@ pub struct FixedPoint {
     pub damping: Vec<f64>,
     /// Newton iterations taken.
     pub iterations: usize,
-    /// `dP/dz` at `z*` by central differences (row `i`, column `j`: `dP_i / dz_j`).
+    /// `dP/dz` at `z*` (row `i`, column `j`: `dP_i / dz_j`), by [`FixedPoint::jacobian_method`].
     pub jacobian: DMatrix<f64>,
+    /// How [`FixedPoint::jacobian`] was computed ([`JacobianMethod::Variational`] or
+    /// [`JacobianMethod::Differences`]).
+    pub jacobian_method: JacobianMethod,
     /// Step-map evaluations spent in total.
     pub evaluations: usize,
 }
@@ -223,47 +246,27 @@ pub fn difference_jacobian<M: StepMap + ?Sized>(
     z: &[f64],
     rel_step: f64,
 ) -> Result<DMatrix<f64>, NewtonError> {
-    if !(rel_step.is_finite() && rel_step > 0.0 && rel_step < 1.0) {
-        return Err(NewtonError::InvalidOption {
+    central_differences(map, z, rel_step).map_err(newton_error)
+}
+
+/// A Jacobian failure as Newton reports it.
+fn newton_error(e: JacobianError) -> NewtonError {
+    match e {
+        JacobianError::InvalidStep(value) => NewtonError::InvalidOption {
             name: "rel_step",
-            value: rel_step,
+            value,
             reason: "must be in (0, 1)",
-        });
+        },
+        JacobianError::NoVariational => NewtonError::NoVariationalJacobian,
+        JacobianError::StepFailed { column, z, failure } => NewtonError::StepFailed {
+            stage: match column {
+                Some(column) => Stage::Jacobian { column },
+                None => Stage::Variational,
+            },
+            z,
+            failure,
+        },
     }
-    let n = z.len();
-    let mut jac = DMatrix::zeros(n, n);
-    let mut zp = z.to_vec();
-    for j in 0..n {
-        let h = rel_step * z[j].abs().max(1.0);
-        let (plus, minus) = (z[j] + h, z[j] - h);
-        let eval = |v: f64, zp: &mut Vec<f64>| {
-            zp[j] = v;
-            let r = map.apply(zp);
-            r.map_err(|failure| NewtonError::StepFailed {
-                stage: Stage::Jacobian { column: j },
-                z: zp.clone(),
-                failure,
-            })
-        };
-        let sp = eval(plus, &mut zp)?;
-        let sm = eval(minus, &mut zp)?;
-        zp[j] = z[j];
-        if sp.z.len() != n || sm.z.len() != n {
-            return Err(NewtonError::StepFailed {
-                stage: Stage::Jacobian { column: j },
-                z: zp,
-                failure: MapFailure::DimensionMismatch {
-                    expected: n,
-                    got: sp.z.len().min(sm.z.len()),
-                },
-            });
-        }
-        let width = plus - minus;
-        for i in 0..n {
-            jac[(i, j)] = (sp.z[i] - sm.z[i]) / width;
-        }
-    }
-    Ok(jac)
 }
 
 /// Solves `(J - I) d = -f`. `None` if singular (pivot ratio returned).
@@ -320,8 +323,28 @@ pub fn find_fixed_point<M: StepMap + ?Sized>(
                 z,
             });
         }
-        let jac = difference_jacobian(map, &z, opts.rel_step)?;
-        evaluations += 2 * n;
+        let lin = linearize(
+            map,
+            &z,
+            &JacobianOptions {
+                method: opts.jacobian,
+                rel_step: opts.rel_step,
+            },
+            Some(&step),
+        )
+        .map_err(newton_error)?;
+        evaluations += lin.evaluations;
+        if lin.jacobian.shape() != (n, n) {
+            return Err(NewtonError::StepFailed {
+                stage: Stage::Variational,
+                z,
+                failure: MapFailure::DimensionMismatch {
+                    expected: n,
+                    got: lin.jacobian.nrows(),
+                },
+            });
+        }
+        let jac = lin.jacobian;
         if converged {
             return Ok(FixedPoint {
                 z,
@@ -331,6 +354,7 @@ pub fn find_fixed_point<M: StepMap + ?Sized>(
                 damping,
                 iterations,
                 jacobian: jac,
+                jacobian_method: lin.method,
                 evaluations,
             });
         }

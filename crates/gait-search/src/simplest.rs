@@ -54,6 +54,38 @@
 //! the distance between the feet at the strike, `2 sin(-theta-)` leg lengths (`2 sin(theta*)`
 //! at a period-one gait).
 //!
+//! # Jacobian by the variational equations
+//! [`SimplestWalker::linearized_step`] (and [`StepMap::variational_jacobian`]) integrates
+//! `Phi = dx/dz` with the state ([`crate::jacobian`] for the method and sources). By hand,
+//! with `s = sin(theta - gamma)`, `c = cos(theta - gamma)`, the vector field
+//! `f = (theta', phi', s, s + theta'^2 sin phi - c sin phi)` has the Jacobian
+//!
+//! ```text
+//!       [ 0                  0                           1                 0 ]
+//! A  =  [ 0                  0                           0                 1 ]
+//!       [ c                  0                           0                 0 ]
+//!       [ c + s sin phi      (theta'^2 - c) cos phi      2 theta' sin phi  0 ]
+//! ```
+//!
+//! (checked against differences of `f` in a unit test), `Phi(0) = ds/dz` for the section
+//! parametrisation `s(theta, theta') = (theta, 2 theta, theta', (1 - cos 2 theta) theta')`:
+//! columns `(1, 2, 0, 2 sin(2 theta) theta')` and `(0, 0, 1, 1 - cos 2 theta)`. The guard
+//! `g = phi - 2 theta` has `g_x = (-2, 1, 0, 0)`; the transition rule `R` above has the
+//! analytic Jacobian (rows `theta+, phi+, theta'+, phi'+`; `c2 = cos 2 theta-`,
+//! `s2 = sin 2 theta-`)
+//!
+//! ```text
+//!         [ -1                          0  0              0 ]
+//! R_x  =  [ -2                          0  0              0 ]
+//!         [ -2 s2 theta'-               0  c2             0 ]
+//!         [ 2 s2 (2 c2 - 1) theta'-     0  c2 (1 - c2)    0 ]
+//! ```
+//!
+//! exact, so no difference of the reset is needed. The arming event changes neither the state
+//! nor the vector field (its saltation matrix is the identity), so only heel-strike has one.
+//! The section coordinates are the components `theta+`, `theta'+` of
+//! `dx+/dz = S Phi- + f+ dT/dz`.
+//!
 //! # Failures
 //! The hip reaching the slope (`|theta| = pi/2`) is a fall ([`FailureKind::Fall`]); no
 //! heel-strike within [`SimplestOptions::max_step_time`] is [`FailureKind::StepTime`]; an
@@ -62,6 +94,12 @@
 use contact_phases::FailureKind;
 use integrators::{Advance, Direction, Guard, Solver, SolverOptions, Stepper, System};
 
+use nalgebra::DMatrix;
+
+use crate::jacobian::{
+    event_sensitivity, grazing, variational_solver, EventSensitivity, JacobianMethod, Linearizable,
+    Linearization, Variational,
+};
 use crate::map::{check_section, numerical, MapFailure, MapStep, StepMap};
 
 /// Coefficients of the asymptotic period-one gait of Garcia et al. (1998) (their analytic
@@ -196,7 +234,134 @@ impl System for Dynamics {
     }
 }
 
+impl AsMut<Dynamics> for Dynamics {
+    fn as_mut(&mut self) -> &mut Dynamics {
+        self
+    }
+}
+
+impl Linearizable for Dynamics {
+    fn jacobian(&mut self, _t: f64, y: &[f64], a: &mut [f64]) {
+        jacobian_of_field(self.gamma, y, a)
+    }
+}
+
+/// `A = df/dx` of Garcia et al.'s eq. (3) at `y` (module docs), row-major 4 x 4.
+fn jacobian_of_field(gamma: f64, y: &[f64], a: &mut [f64]) {
+    let (th, ph, thd) = (y[0], y[1], y[2]);
+    let (s, c) = (th - gamma).sin_cos();
+    let (sp, cp) = ph.sin_cos();
+    a.fill(0.0);
+    a[2] = 1.0;
+    a[4 + 3] = 1.0;
+    a[8] = c;
+    a[12] = c + s * sp;
+    a[12 + 1] = (thd * thd - c) * cp;
+    a[12 + 2] = 2.0 * thd * sp;
+}
+
+/// One step of the simplest walker with its first-order sensitivities.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimplestLinearStep {
+    /// The step (as [`SimplestWalker::step`], integrated with the sensitivities).
+    pub step: SimplestStep,
+    /// `dP/dz`, 2 x 2.
+    pub jacobian: DMatrix<f64>,
+    /// The heel-strike event's saltation matrix, `dT/dz` and `dx+/dz`.
+    pub event: EventSensitivity,
+}
+
 impl SimplestWalker {
+    /// The vector field `f(x)` of Garcia et al.'s eq. (3), `x = (theta, phi, theta', phi')`.
+    pub fn vector_field(&self, x: [f64; 4]) -> [f64; 4] {
+        let mut dy = [0.0; 4];
+        Dynamics {
+            gamma: self.gamma,
+            armed: true,
+        }
+        .rhs(0.0, &x, &mut dy);
+        dy
+    }
+
+    /// Its Jacobian `A = df/dx` (module docs), row-major.
+    pub fn vector_field_jacobian(&self, x: [f64; 4]) -> [f64; 16] {
+        let mut a = [0.0; 16];
+        jacobian_of_field(self.gamma, &x, &mut a);
+        a
+    }
+
+    /// The Jacobian `R_x` of the transition rule [`SimplestWalker::heel_strike`] at the
+    /// pre-strike state (module docs), row-major.
+    pub fn heel_strike_jacobian(before: [f64; 4]) -> [f64; 16] {
+        let [th, _, thd, _] = before;
+        let (s2, c2) = (2.0 * th).sin_cos();
+        [
+            -1.0,
+            0.0,
+            0.0,
+            0.0,
+            -2.0,
+            0.0,
+            0.0,
+            0.0,
+            -2.0 * s2 * thd,
+            0.0,
+            c2,
+            0.0,
+            2.0 * s2 * (2.0 * c2 - 1.0) * thd,
+            0.0,
+            c2 * (1.0 - c2),
+            0.0,
+        ]
+    }
+
+    /// One step from `z` with `dP/dz` by the variational equations and the heel-strike
+    /// saltation matrix (module docs). One integration of the 12-dimensional augmented system
+    /// (state and the two columns of `Phi`), the sensitivities outside error control.
+    pub fn linearized_step(&self, z: &[f64]) -> Result<SimplestLinearStep, MapFailure> {
+        check_section(z, 2)?;
+        let (th, thd) = (z[0], z[1]);
+        let x0 = Self::full_state([th, thd]);
+        let (s2, c2) = (2.0 * th).sin_cos();
+        let mut y0 = x0.to_vec();
+        y0.extend_from_slice(&[1.0, 2.0, 0.0, 2.0 * s2 * thd]);
+        y0.extend_from_slice(&[0.0, 0.0, 1.0, 1.0 - c2]);
+        let solver =
+            variational_solver(&self.solver_options(), 4, 12).map_err(|e| numerical(0.0, e))?;
+        let mut sys = Variational::new(
+            Dynamics {
+                gamma: self.gamma,
+                armed: x0[0] <= 0.0,
+            },
+            2,
+        );
+        let (event, arming_time) = self.run(solver, &mut sys, &y0)?;
+        let step = Self::strike(&event.y, event.t, arming_time);
+        let before = step.before;
+        let phi = DMatrix::from_column_slice(4, 2, &event.y[4..12]);
+        let r_x = DMatrix::from_row_slice(4, 4, &Self::heel_strike_jacobian(before));
+        let f_minus = self.vector_field(before);
+        let f_plus = self.vector_field(Self::heel_strike(before));
+        let event_s = event_sensitivity(&r_x, &f_minus, &f_plus, &[-2.0, 1.0, 0.0, 0.0], &phi)
+            .map_err(|rate| grazing(event.t, rate))?;
+        let jacobian = DMatrix::from_fn(2, 2, |i, j| event_s.state[(2 * i, j)]);
+        Ok(SimplestLinearStep {
+            step,
+            jacobian,
+            event: event_s,
+        })
+    }
+
+    fn solver_options(&self) -> SolverOptions {
+        SolverOptions {
+            method: self.opts.method,
+            rtol: self.opts.rtol,
+            atol: self.opts.atol,
+            h_max: self.opts.h_max,
+            ..SolverOptions::default()
+        }
+    }
+
     /// The walker on slope `gamma` (rad) with default options (`rtol = atol = 1e-12`).
     pub fn new(gamma: f64) -> Result<Self, SimplestError> {
         Self::with_options(gamma, SimplestOptions::default())
@@ -268,30 +433,42 @@ impl SimplestWalker {
     pub fn step(&self, z: &[f64]) -> Result<SimplestStep, MapFailure> {
         check_section(z, 2)?;
         // DOP853's dense output is lazy: the interpolant is only formed where events are located.
-        let solver = Solver::new(&SolverOptions {
-            method: self.opts.method,
-            rtol: self.opts.rtol,
-            atol: self.opts.atol,
-            h_max: self.opts.h_max,
-            ..SolverOptions::default()
-        });
-        self.run(solver.map_err(|e| numerical(0.0, e))?, z)
-    }
-
-    /// The step with a configured solver.
-    fn run(&self, mut solver: Solver, z: &[f64]) -> Result<SimplestStep, MapFailure> {
+        let solver = Solver::new(&self.solver_options()).map_err(|e| numerical(0.0, e))?;
         let y0 = Self::full_state([z[0], z[1]]);
-        let t_end = self.opts.max_step_time;
         let mut sys = Dynamics {
             gamma: self.gamma,
             armed: y0[0] <= 0.0,
         };
-        solver
-            .init(&mut sys, 0.0, &y0)
-            .map_err(|e| numerical(0.0, e))?;
+        let (event, arming_time) = self.run(solver, &mut sys, &y0)?;
+        Ok(Self::strike(&event.y, event.t, arming_time))
+    }
+
+    /// The step's record from the heel-strike event's state `y` (the first 4 components).
+    fn strike(y: &[f64], t: f64, arming_time: f64) -> SimplestStep {
+        let before = [y[0], y[1], y[2], y[3]];
+        let after = Self::heel_strike(before);
+        SimplestStep {
+            z: [after[0], after[2]],
+            before,
+            step_time: t,
+            arming_time,
+            step_length: 2.0 * (-before[0]).sin(),
+        }
+    }
+
+    /// Integrates `sys` (the walker, or the walker with its variational equations) from `y0`
+    /// to heel-strike: the event and the arming time.
+    fn run<S: System + AsMut<Dynamics>>(
+        &self,
+        mut solver: Solver,
+        sys: &mut S,
+        y0: &[f64],
+    ) -> Result<(integrators::Event, f64), MapFailure> {
+        let t_end = self.opts.max_step_time;
+        solver.init(sys, 0.0, y0).map_err(|e| numerical(0.0, e))?;
         let mut arming_time = 0.0;
         loop {
-            let event = match solver.advance(&mut sys, t_end, &mut ()) {
+            let event = match solver.advance(sys, t_end, &mut ()) {
                 Ok(Advance::Event(e)) => e,
                 // (`()` never interrupts.)
                 Ok(Advance::StopTime | Advance::Interrupted) => {
@@ -304,25 +481,15 @@ impl SimplestWalker {
                 Err(e) => return Err(numerical(solver.t(), e)),
             };
             match event.guard {
-                0 if !sys.armed => {
+                0 if !sys.as_mut().armed => {
                     // Mid-stance: arm the heel-strike guard and go on from the event.
                     arming_time = event.t;
-                    sys.armed = true;
+                    sys.as_mut().armed = true;
                     solver
-                        .reset(&mut sys, event.t, &event.y)
+                        .reset(sys, event.t, &event.y)
                         .map_err(|e| numerical(event.t, e))?;
                 }
-                0 => {
-                    let before = [event.y[0], event.y[1], event.y[2], event.y[3]];
-                    let after = Self::heel_strike(before);
-                    return Ok(SimplestStep {
-                        z: [after[0], after[2]],
-                        before,
-                        step_time: event.t,
-                        arming_time,
-                        step_length: 2.0 * (-before[0]).sin(),
-                    });
-                }
+                0 => return Ok((event, arming_time)),
                 _ => {
                     return Err(MapFailure::StepFailed {
                         kind: FailureKind::Fall,
@@ -355,6 +522,20 @@ impl StepMap for SimplestWalker {
             step_length: s.step_length,
             record: None,
         })
+    }
+
+    fn variational_jacobian(&self, z: &[f64]) -> Option<Result<Linearization, MapFailure>> {
+        Some(self.linearized_step(z).map(|l| Linearization {
+            step: MapStep {
+                z: l.step.z.to_vec(),
+                step_time: l.step.step_time,
+                step_length: l.step.step_length,
+                record: None,
+            },
+            jacobian: l.jacobian,
+            method: JacobianMethod::Variational,
+            evaluations: 1,
+        }))
     }
 }
 
@@ -399,6 +580,49 @@ mod tests {
             (a.z[0] - z[0]).abs() < 1e-11 && (a.z[1] - z[1]).abs() < 1e-11,
             "{a:?}"
         );
+    }
+
+    #[test]
+    fn vector_field_jacobian_matches_differences() {
+        let w = SimplestWalker::new(0.009).unwrap();
+        for x in [
+            [0.2, 0.4, -0.2, 0.03],
+            [-0.15, -0.35, -0.3, 0.4],
+            [0.01, -0.2, 0.5, -1.0],
+        ] {
+            let a = w.vector_field_jacobian(x);
+            for j in 0..4 {
+                let h = 1e-6;
+                let (mut xp, mut xm) = (x, x);
+                xp[j] += h;
+                xm[j] -= h;
+                let (fp, fm) = (w.vector_field(xp), w.vector_field(xm));
+                for i in 0..4 {
+                    let d = (fp[i] - fm[i]) / (2.0 * h);
+                    assert!((a[4 * i + j] - d).abs() < 1e-9, "A[{i}][{j}] at {x:?}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn heel_strike_jacobian_matches_differences() {
+        let before = [-0.2, -0.4, -0.21, 0.05];
+        let r = SimplestWalker::heel_strike_jacobian(before);
+        for j in 0..4 {
+            let h = 1e-6;
+            let (mut xp, mut xm) = (before, before);
+            xp[j] += h;
+            xm[j] -= h;
+            let (fp, fm) = (
+                SimplestWalker::heel_strike(xp),
+                SimplestWalker::heel_strike(xm),
+            );
+            for i in 0..4 {
+                let d = (fp[i] - fm[i]) / (2.0 * h);
+                assert!((r[4 * i + j] - d).abs() < 1e-9, "R_x[{i}][{j}]");
+            }
+        }
     }
 
     #[test]

@@ -9,12 +9,15 @@
 //! takes the full step and every order estimate made of residuals above the map's accuracy
 //! (`1e-12`, the integration tolerance) lies in `[1.8, 2.2]`.
 //!
+//! Both Jacobians keep it: the variational equations (the default for this map) and central
+//! differences with the default step `1e-6`.
+//!
 //! Control, showing the test can fail: with the difference step `1e-3` the Jacobian carries
 //! an `O(h^2)` error of ~4e-2 (the map's third derivative is large, ~2e5, near the fall
 //! boundary), and the same iteration converges only linearly: some order estimate falls
 //! below 1.5.
 
-use gait_search::{find_fixed_point, NewtonOptions, SimplestWalker};
+use gait_search::{find_fixed_point, JacobianMethod, NewtonOptions, SimplestWalker};
 
 /// Residuals under this are integration error, not Newton's.
 const FLOOR: f64 = 1e-12;
@@ -38,8 +41,18 @@ fn start(sign: f64) -> [f64; 2] {
 #[test]
 fn residuals_fall_quadratically() {
     let walker = SimplestWalker::new(0.009).unwrap();
-    for sign in [1.0, -1.0] {
-        let fp = find_fixed_point(&walker, &start(sign), &NewtonOptions::default()).unwrap();
+    for (sign, jacobian) in [1.0, -1.0].into_iter().flat_map(|s| {
+        [
+            (s, JacobianMethod::Variational),
+            (s, JacobianMethod::Differences),
+        ]
+    }) {
+        let opts = NewtonOptions {
+            jacobian,
+            ..NewtonOptions::default()
+        };
+        let fp = find_fixed_point(&walker, &start(sign), &opts).unwrap();
+        assert_eq!(fp.jacobian_method, jacobian);
         let p = orders(&fp.residuals);
         println!("residuals {:?}\norders {p:?}", fp.residuals);
         assert!(fp.damping.iter().all(|&a| a == 1.0), "{:?}", fp.damping);
@@ -56,6 +69,7 @@ fn control_a_coarse_jacobian_converges_only_linearly() {
     let walker = SimplestWalker::new(0.009).unwrap();
     let opts = NewtonOptions {
         rel_step: 1e-3,
+        jacobian: JacobianMethod::Differences,
         ..NewtonOptions::default()
     };
     let fp = find_fixed_point(&walker, &start(1.0), &opts).unwrap();

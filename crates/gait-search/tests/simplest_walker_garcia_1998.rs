@@ -27,9 +27,12 @@
 //! - it equals the independent SciPy solution to `1e-11`: both solve `|P(z) - z|` below
 //!   `1e-15` with integrators at `1e-12`, and the fixed point moves by the map's error times
 //!   `|(I - dP/dz)^-1| ~ 1.3`, i.e. `~1e-12`;
-//! - the multipliers equal SciPy's (same difference step `1e-6`, so the same `h^2`
-//!   truncation) to `1e-8`: what is left is each code's rounding noise amplified by `1/h`
-//!   (`~1e-15 / 1e-6`) and the derivative of its integration error (`~1e-12`);
+//! - the multipliers equal SciPy's to `1e-8`. The fixed point's Jacobian is by the
+//!   variational equations (the default for this map, `tests/variational_jacobians.rs`),
+//!   SciPy's by central differences with `h = 1e-6`, whose `h^2` truncation leaves it `2e-9`
+//!   (real part) and `7e-9` (imaginary) off the converged multipliers; with differences here
+//!   too (same step, same truncation), what is left is each code's rounding noise amplified
+//!   by `1/h` (`~1e-15 / 1e-6`) and the derivative of its integration error (`~1e-12`);
 //! - Garcia's code eigenvalues are not converged in the difference step: ours, converged to
 //!   `~1e-9` (see the compass-gait test for the method), differ from them by `1.1e-3` and
 //!   `1.3e-3`, and agree with them to the two significant digits `-0.19 +- 0.56 i`
@@ -88,7 +91,7 @@ fn stable_long_period_gait_matches_garcia_1998() {
     let (l1, l2) = (f.multipliers[0], f.multipliers[1]);
     // A complex-conjugate pair, positive imaginary part first.
     assert!(l1.im > 0.0 && (l1.re - l2.re).abs() <= 1e-14 && (l1.im + l2.im).abs() <= 1e-14);
-    // SciPy (same difference step).
+    // SciPy (module docs).
     assert!((l1.re - -0.19009983932144445).abs() <= 1e-8, "{l1:?}");
     assert!((l1.im - 0.557598783963188).abs() <= 1e-8, "{l1:?}");
     // Garcia's code digits, to the two significant digits they carry.
