@@ -1,7 +1,7 @@
 //! `biped fixed-point`: a period-one gait and its Floquet multipliers.
 
 use clap::Args;
-use gait_search::{find_fixed_point, FixedPoint};
+use gait_search::{find_fixed_point, FixedPoint, JacobianMethod, NewtonError};
 use serde_json::{json, Value};
 
 use crate::progress::Watched;
@@ -16,6 +16,33 @@ pub struct FixedPointArgs {
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
+    /// How Newton and the Floquet multipliers get dP/dz: `variational` (the variational
+    /// equations with saltation matrices: the simplest walker and `--model compass-gait`),
+    /// `differences` (central differences, every model), or `auto` (variational where the
+    /// model has it, else differences).
+    #[arg(long, value_enum, default_value_t = JacobianArg::Auto)]
+    jacobian: JacobianArg,
+}
+
+/// `--jacobian`.
+#[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum JacobianArg {
+    /// Variational where the model has it, else central differences.
+    Auto,
+    /// The variational equations with saltation matrices.
+    Variational,
+    /// Central differences.
+    Differences,
+}
+
+impl JacobianArg {
+    fn method(self) -> JacobianMethod {
+        match self {
+            JacobianArg::Auto => JacobianMethod::Auto,
+            JacobianArg::Variational => JacobianMethod::Variational,
+            JacobianArg::Differences => JacobianMethod::Differences,
+        }
+    }
 }
 
 /// The JSON of a fixed point (also used by `reproduce`).
@@ -56,7 +83,7 @@ pub fn fixed_point_json(subject: &Subject, fp: &FixedPoint) -> Value {
             _ => rec.and_then(|r| r.specific_resistance),
         },
         "residual": fp.residual,
-        "newton": {"iterations": fp.iterations, "residuals": fp.residuals, "evaluations": fp.evaluations},
+        "newton": {"iterations": fp.iterations, "residuals": fp.residuals, "evaluations": fp.evaluations, "jacobian": fp.jacobian_method.name()},
     })
 }
 
@@ -66,8 +93,19 @@ pub fn fixed_point(args: &FixedPointArgs) -> Result<(String, bool), UserError> {
     let s = subject(&args.walker)?;
     let guess = s.guess(&args.walker)?;
     let watched = Watched::new(s.map(), "fixed-point");
-    let result = find_fixed_point(&watched, &guess, &newton_options(&args.walker));
+    let newton = gait_search::NewtonOptions {
+        jacobian: args.jacobian.method(),
+        ..newton_options(&args.walker)
+    };
+    let result = find_fixed_point(&watched, &guess, &newton);
     watched.finish();
+    if let Err(NewtonError::NoVariationalJacobian) = result {
+        return Err(UserError(format!(
+            "--jacobian variational: {} has no variational equations (they exist for \
+             --model simplest-walker and --model compass-gait; use --jacobian differences)",
+            s.label()
+        )));
+    }
     let mut out = String::new();
     match result {
         Ok(fp) => {
@@ -85,6 +123,11 @@ pub fn fixed_point(args: &FixedPointArgs) -> Result<(String, bool), UserError> {
             for (n, z) in s.map().names().iter().zip(&fp.z) {
                 wln!(out, "  {n:<12} {z:>14.9}");
             }
+            wln!(
+                out,
+                "  multipliers from the {} Jacobian",
+                fp.jacobian_method.name()
+            );
             if let Some(ms) = v["multipliers"].as_array() {
                 for m in ms {
                     wln!(

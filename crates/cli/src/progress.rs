@@ -112,6 +112,22 @@ impl StepMap for Watched<'_> {
         self.progress.report(&msg, k == 1);
         r
     }
+    fn variational_jacobian(
+        &self,
+        z: &[f64],
+    ) -> Option<Result<gait_search::Linearization, gait_search::MapFailure>> {
+        let r = self.inner.variational_jacobian(z)?;
+        let k = self
+            .count
+            .fetch_add(1, std::sync::atomic::Ordering::Relaxed)
+            + 1;
+        let msg = match &r {
+            Ok(_) => format!("step-map evaluation {k}: variational Jacobian"),
+            Err(f) => format!("step-map evaluation {k}: {f}"),
+        };
+        self.progress.report(&msg, k == 1);
+        Some(r)
+    }
 }
 
 pub(crate) fn progress_bar(total: usize, what: &str) -> Option<indicatif::ProgressBar> {

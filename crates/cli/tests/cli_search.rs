@@ -47,6 +47,36 @@ fn fixed_point_json_of_the_simplest_walker() {
     assert_eq!(v["stable"], true);
     assert!(v["newton"]["iterations"].as_u64().unwrap() >= 1);
     assert!(v["newton"]["residuals"].as_array().unwrap().len() >= 2);
+    assert_eq!(v["newton"]["jacobian"], "variational");
+}
+
+#[test]
+fn fixed_point_jacobian_choice_gives_the_same_multipliers() {
+    // The simplest walker's multipliers by the variational equations and by central
+    // differences agree to the differences' h^2 truncation (~4e-8 in dP/dz).
+    let run = |method: &str| {
+        let (code, out, err) = biped(&[
+            "fixed-point",
+            "--model",
+            "simplest-walker",
+            "--slope",
+            "0.009",
+            "--json",
+            "--jacobian",
+            method,
+        ]);
+        assert_eq!(code, 0, "{err}");
+        let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+        assert_eq!(v["newton"]["jacobian"], method);
+        let m = v["multipliers"][0].as_array().unwrap().clone();
+        (m[0].as_f64().unwrap(), m[1].as_f64().unwrap())
+    };
+    let (a, b) = (run("variational"), run("differences"));
+    assert!(
+        (a.0 - b.0).abs() < 1e-7 && (a.1 - b.1).abs() < 1e-7,
+        "{a:?} {b:?}"
+    );
+    assert!((a.0 - -0.190099841).abs() < 1e-9 && (a.1 - 0.557598777).abs() < 1e-9);
 }
 
 #[test]
