@@ -271,10 +271,12 @@ impl CompassParams {
 
     /// `d(w1', w2')/d(theta1, theta2, w1, w2)` at `y` (module docs), with the accelerations.
     fn acceleration_jacobian(&self, y: &[f64]) -> ([f64; 2], [[f64; 4]; 2]) {
-        let acc = self.accelerations(y);
         let (th1, th2, w1, w2) = (y[0], y[1], y[2], y[3]);
         let (l, g, s) = (self.leg_length, self.gravity, self.leg_first_moment);
         let (sd, cd) = (th1 - th2).sin_cos();
+        let (s1, c1) = (th1 - self.slope).sin_cos();
+        let (s2, c2) = (th2 - self.slope).sin_cos();
+        let ga = g * self.a();
         let m11 = self.m11();
         let m12 = -l * s * cd;
         let m22 = self.leg_inertia;
@@ -287,13 +289,15 @@ impl CompassParams {
         };
         let lss = l * s * sd;
         let lsc = l * s * cd;
+        // The accelerations as `accelerations` computes them, sharing the trigonometry.
+        let acc = solve([lss * w2 * w2 + ga * s1, -lss * w1 * w1 - g * s * s2]);
         let d1 = solve([
-            lsc * w2 * w2 + g * self.a() * (th1 - self.slope).cos() - lss * acc[1],
+            lsc * w2 * w2 + ga * c1 - lss * acc[1],
             -lsc * w1 * w1 - lss * acc[0],
         ]);
         let d2 = solve([
             -lsc * w2 * w2 + lss * acc[1],
-            lsc * w1 * w1 - g * s * (th2 - self.slope).cos() + lss * acc[0],
+            lsc * w1 * w1 - g * s * c2 + lss * acc[0],
         ]);
         let d3 = solve([0.0, -2.0 * lss * w1]);
         let d4 = solve([2.0 * lss * w2, 0.0]);
@@ -424,6 +428,30 @@ impl Linearizable for Dynamics {
         a[4 + 3] = 1.0;
         a[8..12].copy_from_slice(&d[0]);
         a[12..16].copy_from_slice(&d[1]);
+    }
+
+    /// `f` and `A phi_j` from one evaluation of the accelerations and their Jacobian (the
+    /// same numbers as the dense product: a unit test).
+    fn rhs_variational(
+        &mut self,
+        _t: f64,
+        y: &[f64],
+        phi: &[f64],
+        dy: &mut [f64],
+        dphi: &mut [f64],
+        _a: &mut [f64],
+    ) {
+        let (acc, d) = self.p.acceleration_jacobian(y);
+        dy[0] = y[2];
+        dy[1] = y[3];
+        dy[2] = acc[0];
+        dy[3] = acc[1];
+        for (p, out) in phi.chunks_exact(4).zip(dphi.chunks_exact_mut(4)) {
+            out[0] = p[2];
+            out[1] = p[3];
+            out[2] = d[0][0] * p[0] + d[0][1] * p[1] + d[0][2] * p[2] + d[0][3] * p[3];
+            out[3] = d[1][0] * p[0] + d[1][1] * p[1] + d[1][2] * p[2] + d[1][3] * p[3];
+        }
     }
 }
 
@@ -839,7 +867,9 @@ mod tests {
             [0.1, 0.2, -0.8, 1.5],
             [-0.3, 0.25, 0.4, -2.0],
         ] {
-            let (_, d) = p.acceleration_jacobian(&y);
+            let (acc, d) = p.acceleration_jacobian(&y);
+            let plain = p.accelerations(&y);
+            assert!((acc[0] - plain[0]).abs() <= 1e-14 && (acc[1] - plain[1]).abs() <= 1e-14);
             for j in 0..4 {
                 let h = 1e-6;
                 let (mut yp, mut ym) = (y, y);
@@ -856,6 +886,19 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn structured_variational_rhs_is_the_dense_product() {
+        let c = preset();
+        let mut sys = c.dynamics(c.start());
+        let phi: Vec<f64> = (0..16).map(|i| (i as f64 * 0.37).sin()).collect();
+        let d = crate::jacobian::variational_rhs_discrepancy(
+            &mut sys,
+            &[0.27, -0.27, -1.09, -0.38],
+            &phi,
+        );
+        assert!(d <= 1e-14, "{d:e}");
     }
 
     #[test]

@@ -232,6 +232,29 @@ pub(crate) struct Variational<S> {
 pub(crate) trait Linearizable: System {
     /// `A = df/dx` at `(t, x)`, row-major `n x n`, into `a`.
     fn jacobian(&mut self, t: f64, x: &[f64], a: &mut [f64]);
+
+    /// `dx = f(t, x)` and, for the columns `phi_j` of `phi` (length `n` each), `dphi_j =
+    /// A phi_j`. The default evaluates [`System::rhs`] and [`Linearizable::jacobian`] (into
+    /// the scratch `a`) and multiplies; a system overrides it to share the work of `f` and
+    /// `A` (the trigonometry, a solve) and to use the structure of `A`.
+    fn rhs_variational(
+        &mut self,
+        t: f64,
+        x: &[f64],
+        phi: &[f64],
+        dx: &mut [f64],
+        dphi: &mut [f64],
+        a: &mut [f64],
+    ) {
+        let n = x.len();
+        self.rhs(t, x, dx);
+        self.jacobian(t, x, a);
+        for (col, dcol) in phi.chunks_exact(n).zip(dphi.chunks_exact_mut(n)) {
+            for (row, d) in a.chunks_exact(n).zip(dcol.iter_mut()) {
+                *d = row.iter().zip(col).map(|(a, p)| a * p).sum();
+            }
+        }
+    }
 }
 
 impl<S: System> Variational<S> {
@@ -262,13 +285,7 @@ impl<S: Linearizable> System for Variational<S> {
         let n = self.n;
         let (x, phi) = y.split_at(n);
         let (dx, dphi) = dy.split_at_mut(n);
-        self.inner.rhs(t, x, dx);
-        self.inner.jacobian(t, x, &mut self.a);
-        for (col, dcol) in phi.chunks_exact(n).zip(dphi.chunks_exact_mut(n)) {
-            for (row, d) in self.a.chunks_exact(n).zip(dcol.iter_mut()) {
-                *d = row.iter().zip(col).map(|(a, p)| a * p).sum();
-            }
-        }
+        self.inner.rhs_variational(t, x, phi, dx, dphi, &mut self.a);
     }
 
     fn guards(&self) -> &[Guard] {
@@ -383,6 +400,41 @@ pub(crate) fn grazing(t: f64, rate: f64) -> MapFailure {
              step map is not differentiable here"
         ),
     }
+}
+
+/// `max |.|` between a system's [`Linearizable::rhs_variational`] and the default (dense)
+/// one at `x` with the columns `phi`: for the tests of the overrides.
+#[cfg(test)]
+pub(crate) fn variational_rhs_discrepancy<S: Linearizable>(
+    sys: &mut S,
+    x: &[f64],
+    phi: &[f64],
+) -> f64 {
+    struct Dense<'a, S>(&'a mut S);
+    impl<S: Linearizable> System for Dense<'_, S> {
+        fn dim(&self) -> usize {
+            self.0.dim()
+        }
+        fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) {
+            self.0.rhs(t, y, dy)
+        }
+    }
+    impl<S: Linearizable> Linearizable for Dense<'_, S> {
+        fn jacobian(&mut self, t: f64, x: &[f64], a: &mut [f64]) {
+            self.0.jacobian(t, x, a)
+        }
+    }
+    let n = x.len();
+    let mut a = vec![0.0; n * n];
+    let (mut dx1, mut dp1) = (vec![0.0; n], vec![0.0; phi.len()]);
+    let (mut dx2, mut dp2) = (dx1.clone(), dp1.clone());
+    sys.rhs_variational(0.0, x, phi, &mut dx1, &mut dp1, &mut a);
+    Dense(sys).rhs_variational(0.0, x, phi, &mut dx2, &mut dp2, &mut a);
+    dx1.iter()
+        .chain(&dp1)
+        .zip(dx2.iter().chain(&dp2))
+        .map(|(u, v)| (u - v).abs())
+        .fold(0.0, f64::max)
 }
 
 #[cfg(test)]

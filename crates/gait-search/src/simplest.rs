@@ -244,6 +244,33 @@ impl Linearizable for Dynamics {
     fn jacobian(&mut self, _t: f64, y: &[f64], a: &mut [f64]) {
         jacobian_of_field(self.gamma, y, a)
     }
+
+    /// `f` and `A phi_j` from one evaluation of the trigonometry, with `A`'s zeros skipped
+    /// (the same numbers as the dense product: a unit test).
+    fn rhs_variational(
+        &mut self,
+        _t: f64,
+        y: &[f64],
+        phi: &[f64],
+        dy: &mut [f64],
+        dphi: &mut [f64],
+        _a: &mut [f64],
+    ) {
+        let (th, ph, thd, phd) = (y[0], y[1], y[2], y[3]);
+        let (s, c) = (th - self.gamma).sin_cos();
+        let (sp, cp) = ph.sin_cos();
+        dy[0] = thd;
+        dy[1] = phd;
+        dy[2] = s;
+        dy[3] = s + thd * thd * sp - c * sp;
+        let (a30, a31, a32) = (c + s * sp, (thd * thd - c) * cp, 2.0 * thd * sp);
+        for (p, d) in phi.chunks_exact(4).zip(dphi.chunks_exact_mut(4)) {
+            d[0] = p[2];
+            d[1] = p[3];
+            d[2] = c * p[0];
+            d[3] = a30 * p[0] + a31 * p[1] + a32 * p[2];
+        }
+    }
 }
 
 /// `A = df/dx` of Garcia et al.'s eq. (3) at `y` (module docs), row-major 4 x 4.
@@ -603,6 +630,18 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn structured_variational_rhs_is_the_dense_product() {
+        let mut sys = Dynamics {
+            gamma: 0.009,
+            armed: true,
+        };
+        let phi = [0.3, -1.2, 0.7, 2.0, -0.4, 0.9, 1.1, -0.6];
+        let d =
+            crate::jacobian::variational_rhs_discrepancy(&mut sys, &[0.2, 0.4, -0.2, 0.03], &phi);
+        assert!(d <= 4.0 * f64::EPSILON, "{d:e}");
     }
 
     #[test]
