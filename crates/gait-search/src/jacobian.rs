@@ -15,7 +15,7 @@
 //! 1. *Flow.* `Phi(t) = dx(t)/dz` obeys the variational equation `Phi' = A(x(t)) Phi`,
 //!    `A = df/dx`, `Phi(0) = ds/dz` (an `n x k` matrix for `k` section coordinates). It is
 //!    integrated together with `x`, as one `n + n k` system, by the same integrator and event
-//!    location ([`Variational`]).
+//!    location (the private `Variational` system).
 //! 2. *Event time.* Differentiating `g(x(T(z), z)) = 0` gives
 //!    `g_x (f- dT/dz + Phi-) = 0`, i.e. `dT/dz = -g_x Phi- / (g_x f-)` (defined unless the
 //!    trajectory grazes the guard, `g_x f- = 0`).
@@ -36,7 +36,7 @@
 //! (the derivative of an explicit Runge-Kutta step is the same Runge-Kutta step of the
 //! variational equation; Hairer, Norsett & Wanner, vol. I, section II.6, "internal numerical
 //! differentiation", Bock 1981). The sensitivity components are therefore excluded from error
-//! control ([`variational_solver`]): the step sizes are the ones the state alone selects, at
+//! control (`variational_solver`): the step sizes are the ones the state alone selects, at
 //! the same effective tolerance as [`crate::StepMap::apply`], and the sensitivities are as
 //! accurate as the state (the local error of `Phi` is the derivative of the local error of
 //! `x`). The one piece of `dP/dz` a difference quotient of the map contains and this does not
