@@ -12,7 +12,7 @@
 use clap::{Args, ValueEnum};
 use contact_phases::impact::release_unilateral;
 use contact_phases::record::sequence_text;
-use contact_phases::sequence::{Released, SequenceSpec};
+use contact_phases::sequence::SequenceSpec;
 use contact_phases::{
     ArrivalAnkle, FullState, HeelStrikeKnee, ImpulseRule, Simulator, Unilateral, WalkerConfig,
 };
@@ -127,13 +127,6 @@ fn gait_def(g: u8) -> (&'static str, &'static str, Option<&'static str>) {
     }
 }
 
-fn unilateral(r: Released) -> Unilateral {
-    match r {
-        Released::Point(leg, pt) => Unilateral::Contact(leg, pt),
-        Released::Knee => Unilateral::Knee,
-    }
-}
-
 /// Where the free engine's step from `start` first enters the shape (contacts and knee) of
 /// one of `spec`'s segments, the earliest of them in `spec`: that state and the segment.
 fn free_step_start(
@@ -194,7 +187,7 @@ fn cell(g: u8, variant: Variant, mass: f64, args: &SurveyArgs) -> Result<Value, 
         from = j;
     } else {
         for r in &first.start_released {
-            release_unilateral(sim.walker(), &mut start, unilateral(*r));
+            release_unilateral(sim.walker(), &mut start, Unilateral::from(*r));
         }
     }
     let mut model = ImposedWalker::new(sim, spec.clone(), labels.clone());

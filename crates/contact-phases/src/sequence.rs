@@ -61,7 +61,7 @@ use crate::event::EventKind;
 use crate::hybrid::{
     release, touch, AnkleMode, ContactKind, FootContact, FootPoint, HybridState, KneeState,
 };
-use crate::impact::impact_label;
+use crate::impact::{impact_label, Unilateral};
 use crate::label::{LabelError, PaperLabel, PhaseLabel};
 
 /// The discrete shape of a continuous phase: each foot's contact kind (leg 1 the stance or
@@ -154,6 +154,16 @@ pub enum Released {
     Point(Leg, FootPoint),
     /// The swing knee's stop.
     Knee,
+}
+
+impl From<Released> for Unilateral {
+    /// The unilateral constraint that lets go.
+    fn from(r: Released) -> Self {
+        match r {
+            Released::Point(leg, pt) => Unilateral::Contact(leg, pt),
+            Released::Knee => Unilateral::Knee,
+        }
+    }
 }
 
 impl From<(Leg, FootPoint)> for Released {

@@ -416,13 +416,7 @@ fn the_guided_flow_from_a_fixed_point_is_the_free_step() {
         let start = sim.state_from_section(map.trailing(), &fp.z).unwrap();
         let mut st = start.clone();
         for r in &model.spec().start_released.clone() {
-            let u = match *r {
-                contact_phases::sequence::Released::Point(leg, pt) => {
-                    contact_phases::Unilateral::Contact(leg, pt)
-                }
-                contact_phases::sequence::Released::Knee => contact_phases::Unilateral::Knee,
-            };
-            contact_phases::impact::release_unilateral(sim.walker(), &mut st, u);
+            contact_phases::impact::release_unilateral(sim.walker(), &mut st, (*r).into());
         }
         let (orbit, gap) = model.guided(&st, 0, &guess.p, 0.01, 2.0).unwrap();
         let dt = distance(&orbit.t, &guess.t);
@@ -497,13 +491,7 @@ fn a_survey_of_a_walking_sequence_finds_its_gait() {
     let sim = model.simulator().clone();
     let mut start = sim.state_from_section(map.trailing(), &fp.z).unwrap();
     for r in &model.spec().start_released.clone() {
-        let u = match *r {
-            contact_phases::sequence::Released::Point(leg, pt) => {
-                contact_phases::Unilateral::Contact(leg, pt)
-            }
-            contact_phases::sequence::Released::Knee => contact_phases::Unilateral::Knee,
-        };
-        contact_phases::impact::release_unilateral(sim.walker(), &mut start, u);
+        contact_phases::impact::release_unilateral(sim.walker(), &mut start, (*r).into());
     }
     let mut opts = SurveyOptions::default_for(0, 4.0);
     opts.flows = 3;

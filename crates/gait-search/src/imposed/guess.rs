@@ -8,7 +8,7 @@ use contact_phases::phase_system::ARM_MARGIN;
 use contact_phases::sequence::{ImpactKind, Released, SequenceSpec, Transition};
 use contact_phases::{AnkleMode, ContactKind, FullState, PaperLabel};
 
-use super::{unilateral, GuidedStop, ImposedError, ImposedWalker};
+use super::{GuidedStop, ImposedError, ImposedWalker};
 use crate::shooting::{Orbit, Segments};
 
 impl ImposedWalker {
@@ -179,7 +179,7 @@ impl ImposedWalker {
         let mut x0 = vec![0.0; dim];
         let mut st = start.clone();
         for r in &self.spec.start_released {
-            release_unilateral(self.walker(), &mut st, unilateral(*r));
+            release_unilateral(self.walker(), &mut st, (*r).into());
         }
         self.plan[0] = st.hybrid.ankle;
         self.coords(&st, &mut x0);

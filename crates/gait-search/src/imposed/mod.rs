@@ -528,7 +528,7 @@ impl ImposedWalker {
         match transition {
             Transition::Release(set) => {
                 for r in set {
-                    release_unilateral(w, &mut s, unilateral(*r));
+                    release_unilateral(w, &mut s, Unilateral::from(*r));
                 }
             }
             Transition::Impact(imp) => {
@@ -558,7 +558,7 @@ impl ImposedWalker {
                     }
                 };
                 let released: Vec<Unilateral> =
-                    imp.released.iter().map(|r| unilateral(*r)).collect();
+                    imp.released.iter().map(|r| Unilateral::from(*r)).collect();
                 // Under the new-contact rule (MODEL.md 6b variant 6) the impulse keeps every
                 // persisting contact; what the sequence lets go at the impact, the force check
                 // right after it releases.
@@ -629,7 +629,7 @@ impl ImposedWalker {
                     sim.reoriginate(&mut s);
                     if start {
                         for r in &self.spec.start_released {
-                            release_unilateral(w, &mut s, unilateral(*r));
+                            release_unilateral(w, &mut s, Unilateral::from(*r));
                         }
                     }
                 }
@@ -683,13 +683,6 @@ impl ImposedWalker {
             .iter()
             .map(|m| [m[0].name(), m[1].name()])
             .collect()
-    }
-}
-
-fn unilateral(r: Released) -> Unilateral {
-    match r {
-        Released::Point(leg, pt) => Unilateral::Contact(leg, pt),
-        Released::Knee => Unilateral::Knee,
     }
 }
 
