@@ -100,8 +100,8 @@ use integrators::{
 use nalgebra::DMatrix;
 
 use crate::jacobian::{
-    event_sensitivity, grazing, variational_solver, EventSensitivity, JacobianMethod, Linearizable,
-    Linearization, Variational,
+    event_sensitivity, grazing, variational_solver, EventSensitivity, Linearizable, Linearization,
+    Variational,
 };
 use crate::map::{check_section, numerical, MapFailure, MapStep, StepMap};
 
@@ -837,16 +837,8 @@ impl StepMap for CompassGait {
     }
 
     fn variational_jacobian(&self, z: &[f64]) -> Option<Result<Linearization, MapFailure>> {
-        Some(self.linearized_step(z).map(|l| Linearization {
-            step: MapStep {
-                z: l.step.z.to_vec(),
-                step_time: l.step.step_time,
-                step_length: l.step.step_length,
-                record: None,
-            },
-            jacobian: l.jacobian,
-            method: JacobianMethod::Variational,
-            evaluations: 1,
+        Some(self.linearized_step(z).map(|l| {
+            Linearization::variational(&l.step.z, l.step.step_time, l.step.step_length, l.jacobian)
         }))
     }
 }

@@ -109,6 +109,29 @@ pub struct Linearization {
     pub evaluations: usize,
 }
 
+impl Linearization {
+    /// The result of one augmented step of the variational equations: the next section state
+    /// `z`, the step's time and length, and `dP/dz`.
+    pub fn variational(
+        z: &[f64],
+        step_time: f64,
+        step_length: f64,
+        jacobian: DMatrix<f64>,
+    ) -> Self {
+        Linearization {
+            step: MapStep {
+                z: z.to_vec(),
+                step_time,
+                step_length,
+                record: None,
+            },
+            jacobian,
+            method: JacobianMethod::Variational,
+            evaluations: 1,
+        }
+    }
+}
+
 /// Why a Jacobian could not be computed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
