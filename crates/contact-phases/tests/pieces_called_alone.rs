@@ -21,20 +21,8 @@ use contact_phases::{
 };
 use integrators::System;
 
-/// theta2 such that the leading heel (foot locked perpendicular to the shank) is at `y`.
-fn theta2_for_heel_height(th1: f64, y: f64, heel: f64) -> f64 {
-    let f = |th2: f64| th1.cos() - th2.cos() - heel * th2.sin() - y;
-    let (mut a, mut b) = (0.0, 1.0);
-    for _ in 0..200 {
-        let m = 0.5 * (a + b);
-        if f(a) * f(m) <= 0.0 {
-            b = m;
-        } else {
-            a = m;
-        }
-    }
-    0.5 * (a + b)
-}
+mod common;
+use common::theta2_for_heel_height;
 
 struct Scene {
     sim: Simulator,
