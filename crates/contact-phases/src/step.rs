@@ -13,24 +13,24 @@ use std::ops::ControlFlow;
 use biped_model::{FeetKind, Leg, ModelError, Point, Stabilization, Workspace};
 use integrators::{Advance, Observer, Solver, SolverOptions, Stepper};
 
-use crate::config::{ArrivalAnkle, HeelPad, SectionEvent};
+use crate::config::SectionEvent;
 use crate::error::StepError;
 use crate::event::EventKind;
-use crate::hybrid::{AnkleMode, FootContact, FootPoint, HybridState, KneeState};
+use crate::hybrid::{AnkleMode, FootContact, FootPoint, HybridState};
 use crate::impact::{
-    apply_released, arrival, impact_label, knee_lock, release_unilateral, reset_foot,
-    resolve_impact, settle_on_pad_into, touchdown, ImpactOptions, ImpactOutcome, Settled,
-    Touchdown, TouchdownOptions, Unilateral,
+    apply_released, knee_lock, release_unilateral, settle_on_pad_into, touchdown, ImpactOutcome,
+    Settled, Touchdown, TouchdownOptions, Unilateral,
 };
 use crate::label::{PaperLabel, PhaseLabel};
 use crate::metrics::{energies, StepEnd, StepMetrics};
 use crate::phase_system::{
-    ankle_torques, height, height_x, hip_torque, GuardKind, PadContext, PhaseSystem, ARM_MARGIN,
-    WORK_INTEGRALS,
+    ankle_torques, height, height_x, hip_torque, GuardKind, PadContext, PhaseSystem, WORK_INTEGRALS,
 };
 use crate::record::{EventRecord, Failure, FailureKind, PhaseEntry, Sample, StepRecord};
 use crate::section::{section_from_state, FullState};
 use crate::sim::{Simulator, MAX_INTEGRATOR_STEPS};
+
+mod pad;
 
 /// Where the dense samples of a walk go ([`crate::Walk::next_step`]). `()` wants none (and
 /// costs nothing); a `Vec<Sample>` collects them.
@@ -444,137 +444,6 @@ impl<'a> StepRun<'a> {
     /// The leg swap at foot-strike ([`crate::impact::swap_legs`]).
     fn swap(&mut self) {
         crate::impact::swap_legs(&self.sim.walker, &mut self.st);
-    }
-
-    /// The swing heel reaches the ground on its pad (MODEL.md 6b variant 5, [`HeelPad`]): the
-    /// pad phase begins (or, as for a rigid strike, a scuff or a shank release). The knee is
-    /// latched for it (the rigid touchdown's rule; `heel_strike_knee` applies at the hand-over),
-    /// the ankle is a spring in mode 1 if the arriving ankle is one (`sim.arrival_ankle`).
-    fn pad_contact(&mut self, pad: HeelPad) -> Result<bool, ModelError> {
-        let sim = self.sim;
-        let w = &sim.walker;
-        let heel = Point::Heel(Leg::Two);
-        let q = &self.st.q;
-        let ahead =
-            w.position(Point::Ankle(Leg::Two), q)?[0] - w.position(Point::Ankle(Leg::One), q)?[0];
-        if ahead < ARM_MARGIN * w.params().leg_length {
-            self.st.hybrid.armed = false;
-            self.events
-                .push(event(self.rel_t(), EventKind::Scuff(heel), vec![]));
-            return Ok(false);
-        }
-        let knees = w.coords().theta2s.is_some();
-        if knees && self.st.hybrid.knee == KneeState::Free {
-            self.fail(
-                FailureKind::ShankRelease,
-                "heel2 struck with the swing knee flexed",
-            );
-            return Ok(false);
-        }
-        if knees {
-            self.st.hybrid.knee = KneeState::Latched;
-        }
-        let trailing_flat = matches!(self.st.hybrid.contact[0], FootContact::Flat { .. });
-        let spring_ankle = w.coords().foot(Leg::Two).is_some()
-            && match sim.config.sim.arrival_ankle {
-                ArrivalAnkle::Rigid => false,
-                ArrivalAnkle::RigidUnlessTrailingFlat => trailing_flat,
-                ArrivalAnkle::Spring => true,
-            };
-        if spring_ankle {
-            self.st.hybrid.ankle[1] = AnkleMode::Loading;
-        }
-        let label = impact_label(&self.st.hybrid, Leg::Two, FootPoint::Heel, false);
-        self.pad = Some((PadContext { pad, spring_ankle }, label));
-        let released = self.settle()?;
-        self.events
-            .push(event(self.rel_t(), EventKind::PadContact(heel), released));
-        self.relabel();
-        Ok(false)
-    }
-
-    /// The heel on its pad has settled (or a point strikes during the pad phase): the rigid
-    /// contact takes over. The configuration is projected onto the heel's contact (heel at
-    /// height 0, its x kept; the energy change booked as the pad's), then the velocity left
-    /// (at most `settle_speed` at the heel) is resolved as the rigid touchdown's impact: the
-    /// contacts of [`arrival`] (the knee and arriving-ankle rules of the rigid heel-strike),
-    /// eq. (15) under the impulse rule, the heel checked like any contact (it has been in
-    /// contact all along: if its impulse would pull it is released, with no graze), then the
-    /// force check. Booked as the heel-strike (F, G), its phase entry the pad phase's. Returns
-    /// whether the step ended.
-    fn pad_handover(&mut self) -> Result<bool, ModelError> {
-        let Some((_, label)) = self.pad.take() else {
-            return Ok(false);
-        };
-        let sim = self.sim;
-        let w = &sim.walker;
-        let sum = |e: (f64, f64, f64)| e.0 + e.1 + e.2;
-        let e0 = sum(energies(w, &self.st.q, &self.st.qd)?);
-        let o = &sim.config.sim;
-        let pre = self.st.hybrid;
-        let arr = arrival(
-            w,
-            &pre,
-            &self.st.q,
-            Leg::Two,
-            FootPoint::Heel,
-            o.arrival_ankle,
-            o.heel_strike_knee,
-        )?;
-        let set = arr.hybrid.constraints(w)?;
-        w.project_positions(&set, &mut self.st.q, 1e-12, 10, &mut self.ws)?;
-        self.m.pad += sum(energies(w, &self.st.q, &self.st.qd)?) - e0;
-        let kinetic_before = w.kinetic_energy(&self.st.q, &self.st.qd)?;
-        let opts = ImpactOptions {
-            // The rule of `sim.impulse_rule`; under `new-contact` nothing here is new (the heel
-            // has been in contact on its pad), so nothing is released by sign.
-            post: o.impulse_rule.into(),
-            tol_impulse: sim.tol_impulse,
-            arriving: None,
-            rigid_ankle: arr.rigid_ankle,
-        };
-        let mut out = resolve_impact(w, arr.hybrid, &self.st.q, &self.st.qd, &opts, &mut self.ws)?
-            .ok_or(ModelError::SingularConstraints {
-                row: "heel pad hand-over".into(),
-                value: 0.0,
-            })?;
-        arr.latch_knee(&mut out.hybrid);
-        // From now on the arriving ankle is a spring (mode 1), as after a rigid touchdown (the
-        // pad phase's spring ankle kept its mode-1 law, delta measured from the same zero).
-        if w.coords().foot(Leg::Two).is_some() {
-            out.hybrid.ankle[1] = AnkleMode::Loading;
-        }
-        let heel = Point::Heel(Leg::Two);
-        let impact = (EventKind::Touchdown(heel), label, kinetic_before);
-        self.handover = true;
-        let rec = self.book_impact(&pre, out, impact, Some((Leg::Two, FootPoint::Heel)));
-        self.handover = false;
-        let mut rec = rec?;
-        rec.released.extend(self.settle()?);
-        if self.stop_at == SectionEvent::HeelStrike {
-            self.stopped = Some(label);
-        }
-        self.events.push(rec);
-        self.relabel();
-        Ok(false)
-    }
-
-    /// The heel left its pad before settling: in the air again (its foot relocked to its
-    /// shank, the reset booked, if its ankle was a spring).
-    fn pad_left(&mut self) -> Result<(), ModelError> {
-        let Some((ctx, _)) = self.pad.take() else {
-            return Ok(());
-        };
-        if ctx.spring_ankle {
-            if let Some(e) = reset_foot(&self.sim.walker, &mut self.st, Leg::Two) {
-                self.m.foot_resets += e;
-            }
-        }
-        let released = self.settle()?;
-        let kind = EventKind::PadLeft(Point::Heel(Leg::Two));
-        self.events.push(event(self.rel_t(), kind, released));
-        self.relabel();
-        Ok(())
     }
 
     fn project(&mut self) -> Result<(), ModelError> {
