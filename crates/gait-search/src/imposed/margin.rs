@@ -374,11 +374,16 @@ impl ImposedWalker {
                     })
                 };
                 let ps = (g * l).sqrt();
+                // Under the new-contact rule only the arriving contact's sign counts (none at
+                // a knee lock).
+                let arriving = match imp.kind {
+                    ImpactKind::Touchdown { leg, point } => Some(point.point(leg)),
+                    ImpactKind::KneeLock => None,
+                };
                 for leg in [Leg::One, Leg::Two] {
                     for &pt in contact_points(post.hybrid.contact[leg.index()]) {
                         let p = pt.point(leg);
-                        // Under the new-contact rule only the arriving contact's sign counts.
-                        if traced.new_contact_only.is_some_and(|a| a != Some(p)) {
+                        if new_contact && arriving != Some(p) {
                             continue;
                         }
                         if let Some((_, v)) = impulses.iter().find(|(r, _)| *r == RowId::Normal(p))
@@ -389,7 +394,7 @@ impl ImposedWalker {
                 }
                 if post.hybrid.knee == KneeState::Stop
                     && w.coords().theta2s.is_some()
-                    && traced.new_contact_only.is_none()
+                    && !new_contact
                 {
                     if let Some((_, v)) = impulses.iter().find(|(r, _)| *r == RowId::KneeLock) {
                         imp_entry(Quantity::KneeImpulse, -v / (m * ps * l));

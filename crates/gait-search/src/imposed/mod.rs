@@ -223,9 +223,6 @@ struct TracedImpact {
     post: FullState,
     /// The constraints let go in the impulse.
     released: Vec<Unilateral>,
-    /// Under the new-contact rule: the arriving contact, the only one whose impulse is checked
-    /// (`None` at a knee lock, where none is).
-    new_contact_only: Option<Option<Point>>,
 }
 
 impl ImposedWalker {
@@ -595,8 +592,6 @@ impl ImposedWalker {
                         impulses: out.impulses.clone(),
                         post: s.clone(),
                         released: by_impulse.to_vec(),
-                        new_contact_only: new_contact
-                            .then(|| arriving.map(|(leg, pt)| pt.point(leg))),
                     });
                 }
                 // Under `heel_strike_knee = "unilateral"` the knee went through the impact on
