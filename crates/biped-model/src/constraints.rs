@@ -250,7 +250,7 @@ pub struct Stabilization {
 pub struct Workspace {
     n: usize,
     m: usize,
-    /// Cholesky factor L of M_q (lower triangle), after a solve.
+    /// Cholesky factor L of M_q (lower triangle, reciprocal diagonal: [`cholesky`]), after a solve.
     l: [[f64; MAX_DOF]; MAX_DOF],
     phi: [[f64; MAX_DOF]; MAX_ROWS],
     gamma: [f64; MAX_ROWS],
@@ -751,9 +751,29 @@ fn refine_kernel(n: usize, m: usize, ws: &mut Workspace) {
 #[inline(always)]
 fn schur(n: usize, set: &ConstraintSet, ws: &mut Workspace) -> Result<(), ModelError> {
     let (n, m) = (n.min(MAX_DOF), ws.m.min(MAX_ROWS));
+    // The rows of Phi are sparse (the linear rows have two or three entries, late in q): row
+    // r of Y = L^-1 Phi^T is zero before the first nonzero of Phi's row r, so its forward
+    // substitution, and the dot products of S, start there.
+    let mut first = [0usize; MAX_ROWS];
     for r in 0..m {
         ws.y[r] = ws.phi[r];
-        forward(&ws.l, n, &mut ws.y[r]);
+        first[r] = ws.phi[r][..n].iter().position(|&v| v != 0.0).unwrap_or(n);
+    }
+    // All rows at once, row of L by row of L: the m substitutions are independent, so they
+    // proceed side by side instead of one latency-bound chain after another.
+    for i in 0..n {
+        let li = &ws.l[i];
+        for r in 0..m {
+            if i < first[r] {
+                continue;
+            }
+            let yr = &mut ws.y[r];
+            let mut s = yr[i];
+            for k in first[r]..i {
+                s -= li[k] * yr[k];
+            }
+            yr[i] = s * li[i];
+        }
     }
     let mut smax: f64 = 0.0;
     for a in 0..m {
@@ -761,7 +781,7 @@ fn schur(n: usize, set: &ConstraintSet, ws: &mut Workspace) -> Result<(), ModelE
         for b in 0..=a {
             let yb = &ws.y[b];
             let mut s = 0.0;
-            for k in 0..n {
+            for k in first[a].max(first[b])..n {
                 s += ya[k] * yb[k];
             }
             ws.s[a][b] = s;
@@ -793,7 +813,10 @@ fn finite_check(v: &[f64], what: &'static str) -> Result<(), ModelError> {
 }
 
 /// In-place Cholesky `A = L L^T` of the leading n x n block (lower triangle read and
-/// written). Fails with `(pivot, value)` at a pivot that is not positive and finite.
+/// written), with the *reciprocals* `1 / L_jj` stored on the diagonal: the substitutions
+/// ([`forward`], [`backward`]) multiply by them instead of dividing (a division's latency is
+/// several multiplications', and the substitutions are chains of them). Fails with
+/// `(pivot, value)` at a pivot that is not positive and finite.
 #[inline(always)]
 fn cholesky<const N: usize>(a: &mut [[f64; N]; N], n: usize) -> Result<(), (usize, f64)> {
     cholesky_rel(a, n, 0.0)
@@ -815,8 +838,8 @@ fn cholesky_rel<const N: usize>(
         if !(d > min_pivot && d < f64::INFINITY) {
             return Err((j, d));
         }
-        let d = d.sqrt();
-        a[j][j] = d;
+        let r = 1.0 / d.sqrt();
+        a[j][j] = r;
         let (top, bottom) = a.split_at_mut(j + 1);
         let aj = &top[j];
         for ai in bottom.iter_mut().take(n - j - 1) {
@@ -824,13 +847,14 @@ fn cholesky_rel<const N: usize>(
             for k in 0..j {
                 s -= ai[k] * aj[k];
             }
-            ai[j] = s / d;
+            ai[j] = s * r;
         }
     }
     Ok(())
 }
 
-/// Solve `L x = b` in place (forward substitution).
+/// Solve `L x = b` in place (forward substitution), `L` from [`cholesky`] (reciprocal
+/// diagonal).
 #[inline(always)]
 fn forward<const N: usize>(l: &[[f64; N]; N], n: usize, b: &mut [f64; N]) {
     let n = n.min(N);
@@ -839,11 +863,12 @@ fn forward<const N: usize>(l: &[[f64; N]; N], n: usize, b: &mut [f64; N]) {
         for k in 0..i {
             s -= l[i][k] * b[k];
         }
-        b[i] = s / l[i][i];
+        b[i] = s * l[i][i];
     }
 }
 
-/// Solve `L^T x = b` in place (backward substitution).
+/// Solve `L^T x = b` in place (backward substitution), `L` from [`cholesky`] (reciprocal
+/// diagonal).
 #[inline(always)]
 fn backward<const N: usize>(l: &[[f64; N]; N], n: usize, b: &mut [f64; N]) {
     let n = n.min(N);
@@ -852,7 +877,7 @@ fn backward<const N: usize>(l: &[[f64; N]; N], n: usize, b: &mut [f64; N]) {
         for k in i + 1..n {
             s -= l[k][i] * b[k];
         }
-        b[i] = s / l[i][i];
+        b[i] = s * l[i][i];
     }
 }
 
