@@ -47,6 +47,12 @@ pub const WORK_INTEGRALS: usize = 5;
 /// Index in `W` of the hip work `integral tau_h (dtheta2 - dtheta1) dt`, J.
 pub const W_HIP: usize = 0;
 /// Index in `W` of the absolute hip work `integral |tau_h (dtheta2 - dtheta1)| dt`, J (eq. 16).
+///
+/// Not integrated by the phase system: its integrand has a kink wherever the hip's relative
+/// rate changes sign, and the error control of a high-order method rejects step after step
+/// there. The phase system's derivative of this slot is 0; the step loop sums `|Delta W_HIP|`
+/// over the pieces between the non-terminal [`GuardKind::HipRateSign`] crossings (on each piece
+/// the power keeps its sign, so `|Delta W_HIP|` is its absolute work) and keeps the sum here.
 pub const W_HIP_ABS: usize = 1;
 /// Index in `W` of the stance ankle law's work `integral tau_a ddelta`, J (the swing ankle's
 /// follows at `W_ANKLE + 1`).
@@ -164,6 +170,10 @@ pub enum GuardKind {
     },
     /// The kinetic energy falls below the stop threshold.
     Stopped,
+    /// The hip's relative rate `dtheta2 - dtheta1` crosses 0 (either way; non-terminal): the
+    /// hip power `tau_h (dtheta2 - dtheta1)` changes sign there, and the step loop closes a
+    /// piece of the absolute hip work ([`W_HIP_ABS`]). Only in phases with a hip torque.
+    HipRateSign,
     /// The swing heel on its pad comes to rest: its speed falls through the pad's
     /// `settle_speed` (MODEL.md 6b variant 5); the rigid contact takes over.
     PadSettled,
@@ -327,6 +337,9 @@ impl<'a> PhaseSystem<'a> {
         }
         if opts.stop_energy > 0.0 {
             push(falling.unsampled(), GuardKind::Stopped);
+        }
+        if hip != 0.0 {
+            push(Guard::new(Direction::Either, false), GuardKind::HipRateSign);
         }
         Ok(PhaseSystem {
             walker: w,
@@ -492,6 +505,7 @@ impl<'a> PhaseSystem<'a> {
                         th + self.fall
                     }
                 }
+                GuardKind::HipRateSign => qd[c.theta2] - qd[c.theta1],
                 GuardKind::Stopped => {
                     let pose = pose.get_or_insert_with(|| Pose::new(q));
                     self.walker.kinetic_energy_at(pose, qd).unwrap_or(f64::NAN) - self.stop_energy
@@ -532,7 +546,8 @@ impl System for PhaseSystem<'_> {
         let rel = qd[c.theta2] - qd[c.theta1];
         let w = &mut dy[2 * n..];
         w[W_HIP] = tq.hip * rel;
-        w[W_HIP_ABS] = (tq.hip * rel).abs();
+        // Summed by the step loop over the pieces of constant sign (see `W_HIP_ABS`).
+        w[W_HIP_ABS] = 0.0;
         let mut damp = 0.0;
         for leg in [Leg::One, Leg::Two] {
             w[W_ANKLE + leg.index()] = match c.foot(leg) {

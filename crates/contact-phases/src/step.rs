@@ -11,7 +11,7 @@
 use std::ops::ControlFlow;
 
 use biped_model::{FeetKind, Leg, ModelError, Point, Stabilization, Workspace};
-use integrators::{Advance, Observer, Solver, SolverOptions, Stepper};
+use integrators::{Advance, Event, Observer, Solver, SolverOptions, Stepper};
 
 use crate::config::SectionEvent;
 use crate::error::StepError;
@@ -24,7 +24,8 @@ use crate::impact::{
 use crate::label::{PaperLabel, PhaseLabel};
 use crate::metrics::{energies, StepEnd, StepMetrics};
 use crate::phase_system::{
-    ankle_torques, height, height_x, hip_torque, GuardKind, PadContext, PhaseSystem, WORK_INTEGRALS,
+    ankle_torques, height, height_x, hip_torque, GuardKind, PadContext, PhaseSystem,
+    WORK_INTEGRALS, W_HIP, W_HIP_ABS,
 };
 use crate::record::{EventRecord, Failure, FailureKind, PhaseEntry, Sample, StepRecord};
 use crate::section::{section_from_state, FullState};
@@ -73,6 +74,43 @@ struct Watch<'r, 'a, 's> {
     /// Accepted integrator steps so far in this walker step, bounded by
     /// [`MAX_INTEGRATOR_STEPS`].
     steps: &'r mut usize,
+    /// The absolute hip work of the phase so far, by pieces of one sign of the hip power.
+    hip: HipPieces,
+}
+
+/// The absolute hip work `integral |tau_h (dtheta2 - dtheta1)| dt` of one phase (eq. 16), from
+/// the signed one: between two sign changes of the hip's relative rate (the non-terminal
+/// [`GuardKind::HipRateSign`] crossings, located on the dense output) the power keeps its sign,
+/// so the piece's absolute work is `|Delta W_HIP|`. Extra piece ends change nothing, so only
+/// a crossing missed altogether (two within one integrator step) costs accuracy. The signed
+/// work is smooth and error-controlled; its absolute value, integrated directly, has a kink at
+/// each sign change that made the step-size control reject steps (about a third of them in
+/// the `gait3` preset's step).
+#[derive(Debug, Clone, Copy)]
+struct HipPieces {
+    /// Index of `W_HIP` in the phase system's state.
+    index: usize,
+    /// `W_HIP` at the last piece end.
+    mark: f64,
+    /// Absolute work of the closed pieces, J.
+    sum: f64,
+}
+
+impl HipPieces {
+    fn new(index: usize, y: &[f64]) -> Self {
+        HipPieces {
+            index,
+            mark: y[index],
+            sum: 0.0,
+        }
+    }
+
+    /// Close the piece ending at the state `y`.
+    fn close(&mut self, y: &[f64]) {
+        let w = y[self.index];
+        self.sum += (w - self.mark).abs();
+        self.mark = w;
+    }
 }
 
 impl<'p> Observer<PhaseSystem<'p>> for Watch<'_, '_, '_> {
@@ -87,6 +125,12 @@ impl<'p> Observer<PhaseSystem<'p>> for Watch<'_, '_, '_> {
             self.run.sample(solver, sys, s);
         }
         ControlFlow::Continue(())
+    }
+
+    fn on_event(&mut self, sys: &mut PhaseSystem<'p>, _solver: &mut Solver, event: &Event) {
+        if sys.guard_kinds().get(event.guard) == Some(&GuardKind::HipRateSign) {
+            self.hip.close(&event.y);
+        }
     }
 }
 
@@ -623,6 +667,7 @@ impl<'a> StepRun<'a> {
                 run: &mut *self,
                 samples: samples.as_deref_mut(),
                 steps: &mut integrator_steps,
+                hip: HipPieces::new(2 * n + W_HIP, &y),
             };
             let event = match solver.advance(&mut sys, t_max, &mut watch) {
                 Ok(Advance::Event(e)) => Some(e),
@@ -648,6 +693,7 @@ impl<'a> StepRun<'a> {
                     return None;
                 }
             };
+            let mut hip_abs = watch.hip;
             self.m.rhs_evals += solver.stats().rhs_evals - before;
             y_end.clear();
             y_end.extend_from_slice(solver.y());
@@ -660,6 +706,8 @@ impl<'a> StepRun<'a> {
             self.m
                 .w
                 .copy_from_slice(&y_end[2 * n..2 * n + WORK_INTEGRALS]);
+            hip_abs.close(&y_end);
+            self.m.w[W_HIP_ABS] += hip_abs.sum;
             if pad.is_some() {
                 self.m.pad = y_end[2 * n + WORK_INTEGRALS];
             }
@@ -764,6 +812,8 @@ impl<'a> StepRun<'a> {
                 );
             }
             GuardKind::Stopped => self.fail(FailureKind::Stopped, "kinetic energy vanished"),
+            // Non-terminal: closed by the phase's `Watch`, never a step event.
+            GuardKind::HipRateSign => {}
         }
         Ok(false)
     }
