@@ -14,7 +14,9 @@
 //! - [`Constraint`] and [`ConstraintSet`]: rows of `xi`, `Phi` and `(dPhi/dt) qdot` with
 //!   named multipliers (`heel2.normal`, `toe1.tangential`, ...);
 //! - [`Walker::kkt_solve_into`] (eq. 11) and [`Walker::impact_solve_into`] (eq. 15) with a
-//!   reusable [`Workspace`]: no allocation per solve.
+//!   reusable [`Workspace`]: no allocation per solve;
+//! - [`Walker::kkt_derivatives_into`] and [`Walker::impact_derivatives_into`]: their exact
+//!   Jacobians with respect to the state and the joint torques ([`derivatives`]).
 //!
 //! ```
 //! use biped_model::{Constraint, ConstraintSet, JointTorques, Leg, Point, Walker, WalkerParams};
@@ -53,6 +55,7 @@
 #![deny(missing_docs)]
 
 pub mod constraints;
+pub mod derivatives;
 pub mod error;
 pub mod params;
 pub mod walker;
@@ -61,6 +64,7 @@ pub use constraints::{
     Constraint, ConstraintSet, ImpactSolution, KktSolution, Residual, RowId, Stabilization,
     Workspace, MAX_ROWS,
 };
+pub use derivatives::{ImpactDerivatives, KktDerivatives, TorqueInput, TORQUE_INPUTS};
 pub use error::ModelError;
 pub use params::{
     Ankle, Body, BodyKind, FeetKind, Foot, Knee, Segment, Topology, WalkerParams, MAX_FOOT_INERTIA,
