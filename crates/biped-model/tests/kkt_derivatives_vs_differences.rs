@@ -411,3 +411,64 @@ fn kkt_and_impact_derivatives_agree_with_differences() {
         "disagreement above {TOL:e}: {failures:#?}"
     );
 }
+
+#[test]
+fn derivatives_report_bad_input_as_typed_errors() {
+    use biped_model::{ImpactDerivatives, KktDerivatives, ModelError};
+    let w = Walker::new(WalkerParams::seven_link()).unwrap();
+    let n = w.dof();
+    let mut r = rng(9);
+    let q = random_q(&w, &mut r);
+    let qd = random_qd(&w, &mut r);
+    let tq = JointTorques::default();
+    let stab = Stabilization::default();
+    let heel = w.position(Point::Heel(Leg::One), &q).unwrap();
+    let set = ConstraintSet::new(
+        &w,
+        &[Constraint::PointFixed {
+            point: Point::Heel(Leg::One),
+            anchor: heel,
+        }],
+    )
+    .unwrap();
+    let (mut ws, mut kd, mut id) = (
+        Workspace::new(),
+        KktDerivatives::new(),
+        ImpactDerivatives::new(),
+    );
+    assert!(matches!(
+        w.kkt_derivatives_into(&q[..n - 1], &qd, &tq, &set, stab, &mut ws, &mut kd),
+        Err(ModelError::DimensionMismatch { .. })
+    ));
+    assert!(matches!(
+        w.impact_derivatives_into(&q, &qd[..n - 1], &set, &mut ws, &mut id),
+        Err(ModelError::DimensionMismatch { .. })
+    ));
+    let mut bad = q.clone();
+    bad[2] = f64::NAN;
+    assert!(w.kkt_derivatives(&bad, &qd, &tq, &set, stab).is_err());
+    assert!(w.impact_derivatives(&bad, &qd, &set).is_err());
+    // The same point held twice: dependent rows, named.
+    let twice = ConstraintSet::new(
+        &w,
+        &[
+            Constraint::PointFixed {
+                point: Point::Heel(Leg::One),
+                anchor: heel,
+            },
+            Constraint::PointHeight {
+                point: Point::Heel(Leg::One),
+                height: heel[1],
+            },
+        ],
+    )
+    .unwrap();
+    assert!(matches!(
+        w.kkt_derivatives(&q, &qd, &tq, &twice, stab),
+        Err(ModelError::SingularConstraints { .. })
+    ));
+    assert!(matches!(
+        w.impact_derivatives(&q, &qd, &twice),
+        Err(ModelError::SingularConstraints { .. })
+    ));
+}
