@@ -216,6 +216,31 @@ impl HeelPad {
         [ft, fn_]
     }
 
+    /// [`HeelPad::force`] and its derivatives with respect to `(y, v_x, v_y)`: row `k` of the
+    /// second value is `d F_k / d(y, v_x, v_y)` (`F = (F_t, F_n)`). With `d = -y`,
+    /// `dF_n/dd = 1.5 k d^0.5 (1 - c v_y)`, `dF_n/dv_y = -c k d^1.5`, and with
+    /// `s = sqrt(v_x^2 + v_s^2)`, `dF_t/dF_n = -mu v_x / s`, `dF_t/dv_x = -mu F_n v_s^2 / s^3`.
+    /// Zero where the force is zero (heel above the ground, or the normal force clipped at 0;
+    /// the law has a kink there and this is its one-sided derivative from the zero side).
+    pub fn force_derivatives(&self, y: f64, v: [f64; 2]) -> ([f64; 2], [[f64; 3]; 2]) {
+        let d = -y;
+        let f = self.force(y, v);
+        if d <= 0.0 || f[1] <= 0.0 {
+            return (f, [[0.0; 3]; 2]);
+        }
+        let sd = d.sqrt();
+        let (k, c, mu) = (self.stiffness, self.damping, self.friction);
+        let dn_dd = 1.5 * k * sd * (1.0 - c * v[1]);
+        let dn = [-dn_dd, 0.0, -c * k * d * sd];
+        let vs2 = self.slip_speed.powi(2);
+        let s2 = v[0] * v[0] + vs2;
+        let s = s2.sqrt();
+        let dt_dn = -mu * v[0] / s;
+        let dt_dvx = -mu * f[1] * vs2 / (s2 * s);
+        let dt = [dt_dn * dn[0], dt_dn * dn[1] + dt_dvx, dt_dn * dn[2]];
+        (f, [dt, dn])
+    }
+
     fn validate(&self) -> Result<(), PhaseError> {
         let checks: [(&'static str, f64, f64, f64); 5] = [
             (

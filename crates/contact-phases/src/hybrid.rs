@@ -159,6 +159,15 @@ impl AnkleMode {
             AnkleMode::HeelOff { delta_off, tau_off } => tau_off - k_a * (delta - delta_off),
         }
     }
+    /// The slope `d tau / d delta` of [`AnkleMode::torque`], N m/rad: `-K_a` in modes 1 and
+    /// 3, `-K_b` in mode 2, 0 locked (the law is affine in `delta` in every mode).
+    pub fn slope(&self, k_a: f64, k_b: f64) -> f64 {
+        match *self {
+            AnkleMode::Locked => 0.0,
+            AnkleMode::Loading | AnkleMode::HeelOff { .. } => -k_a,
+            AnkleMode::Stiff => -k_b,
+        }
+    }
     /// Short name: `locked`, `1`, `2`, `3`.
     pub fn name(&self) -> &'static str {
         match self {

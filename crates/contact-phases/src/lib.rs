@@ -71,6 +71,7 @@ pub mod hybrid;
 pub mod impact;
 pub mod label;
 pub mod metrics;
+pub mod phase_jacobian;
 pub mod phase_system;
 pub mod record;
 pub mod section;
