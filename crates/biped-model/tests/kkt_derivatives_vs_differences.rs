@@ -16,7 +16,7 @@
 //!   whose solutions vary fastest: there the disagreement falls as `h^4` from 6e-7 at
 //!   `h = 1e-3` to 7e-11 at `1e-4` (seven-link, both feet flat) and from 8e-6 to 8e-10 (the
 //!   compass gait in double support), the signature of truncation, not of a wrong derivative;
-//!   elsewhere it is 1e-11 to 1e-10 at either step;
+//!   elsewhere it is 1e-12 to 2e-9 at `h = 1e-4` (rounding) and no worse at `1e-3`;
 //! - `d(q'', F_f)/du` against the same difference in each torque input with the step
 //!   `1e3`: the solve is affine in the inputs, so there is no truncation and a large step
 //!   only divides the rounding;
