@@ -1,6 +1,6 @@
 //! The exact Jacobian `A = df/dy` of a phase's right-hand side ([`PhaseSystem`]'s
-//! [`System::rhs`](integrators::System::rhs)), for the variational equations `Phi' = A Phi`
-//! of issue #15 (see `gait-search`'s `jacobian` module): no finite differences.
+//! [`System::rhs`]), for the variational equations `Phi' = A Phi` of issue #15 (see
+//! `gait-search`'s `jacobian` module): no finite differences.
 //!
 //! The state is `y = (q, qdot, W)` and `f(y) = (qdot, q''(q, qdot, u(q, qdot)), W'(q, qdot))`
 //! (`W` never feeds back: its columns of `A` are zero). The accelerations come from the KKT
@@ -13,7 +13,8 @@
 //!
 //! - the hip torque is constant within a phase (the schedule is by phase label);
 //! - each flat foot's ankle law is affine in the deflection `delta = theta_f - theta_s -
-//!   offset` in every mode ([`AnkleMode::slope`]): `du_a/dq_f = slope`, `du_a/dq_s = -slope`;
+//!   offset` in every mode ([`crate::AnkleMode::slope`]): `du_a/dq_f = slope`,
+//!   `du_a/dq_s = -slope`;
 //! - the knee spring and the dampers are the walker's own (differentiated in `biped-model`);
 //! - a heel pad's force `F(y_heel, v_heel)` ([`crate::HeelPad::force_derivatives`]) through
 //!   the heel's height `y = p_y(q)` and velocity `v = T_heel qdot`, whose derivatives are
