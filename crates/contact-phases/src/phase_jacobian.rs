@@ -21,8 +21,8 @@
 //!   `dy/dq = T_heel` (row y), `dv/dqdot = T_heel`, `dv/dq_j = J t_j qdot_j` (`t_j` the column
 //!   `j` of `T_heel`, `J` the quarter turn: the columns of the angles are `J R c`).
 //!
-//! The work rates: `W_hip' = tau_h (dtheta2 - dtheta1)`, its absolute value (derivative
-//! `sign` times that, 0 where the power is exactly 0), `W_ankle' = tau_a ddelta`,
+//! The work rates: `W_hip' = tau_h (dtheta2 - dtheta1)`, the absolute hip work's 0 (the step
+//! loop sums that one from `W_hip`, see `W_HIP_ABS`), `W_ankle' = tau_a ddelta`,
 //! `W_damp' = -c_a ddelta^2 - c_k dkappa^2`, `W_pad' = F . v_heel`.
 
 use biped_model::{
@@ -31,7 +31,7 @@ use biped_model::{
 };
 use integrators::System;
 
-use crate::phase_system::{PhaseSystem, W_ANKLE, W_DAMP, W_HIP, W_HIP_ABS, W_PAD};
+use crate::phase_system::{PhaseSystem, W_ANKLE, W_DAMP, W_HIP, W_PAD};
 
 /// The heel's height and velocity with their derivatives with respect to `x = (q, qdot)`.
 struct HeelKinematics {
@@ -160,19 +160,10 @@ impl PhaseSystem<'_> {
         }
         // The work rates.
         let wrow = |k: usize| (2 * n + k) * dim;
-        let rel = qd[c.theta2] - qd[c.theta1];
-        let power = tq.hip * rel;
-        let sign = if power > 0.0 {
-            1.0
-        } else if power < 0.0 {
-            -1.0
-        } else {
-            0.0
-        };
+        // The absolute hip work's row stays zero: the step loop sums it from `W_HIP` (see
+        // `W_HIP_ABS`), the phase system's rate for it is 0.
         a[wrow(W_HIP) + n + c.theta2] += tq.hip;
         a[wrow(W_HIP) + n + c.theta1] -= tq.hip;
-        a[wrow(W_HIP_ABS) + n + c.theta2] += sign * tq.hip;
-        a[wrow(W_HIP_ABS) + n + c.theta1] -= sign * tq.hip;
         for leg in [Leg::One, Leg::Two] {
             if let Some(f) = c.foot(leg) {
                 let s = c.shank(leg);
