@@ -23,7 +23,9 @@
 //! default 2). `search` options: `--from NAME` (a
 //! configuration and orbit written by an earlier stage), `--free PATH=LO:HI,...` (hip torques
 //! `hip_torque.x` of continuous labels, any numeric configuration path), `--budget N`,
-//! `--step S` (the compass search's first step, a fraction of each width), `--rule`. Both:
+//! `--step S` (the compass search's first step, a fraction of each width), `--rule`,
+//! `--target NAME=VALUE` (`step_length`, `velocity` or `step_time`: instead of the margin
+//! search, the orbit with that target, the free parameters let go). Both:
 //! `--sequence "SEQ"`, `--out NAME`, `--rtol R` (default 1e-11).
 //!
 //! The last lines printed are the orbit's margin, its binding constraint, the ten smallest
@@ -43,7 +45,7 @@ use biped::phases::{
 };
 use biped::search::imposed::{
     best_margin, solve_imposed, survey, BestMarginOptions, ImposedWalker, MarginOptions, Margins,
-    SurveyOptions,
+    SurveyOptions, Target,
 };
 use biped::search::shooting::{Orbit, ShootingOptions};
 use biped::search::{find_fixed_point, params, NewtonOptions, WalkerMap, WalkerMapOptions};
@@ -412,6 +414,22 @@ fn stage_search(o: &HashMap<String, String>) -> Res<()> {
     }
     let m0 = model.margins(&sol.orbit, &MarginOptions::default())?;
     println!("start      margin {:.5} at {}", m0.margin, m0.binding);
+    // With `--target NAME=VALUE`: the orbit with that target and the free parameters let go
+    // (minimum-norm Gauss-Newton), no margin search.
+    if let Some(t) = o.get("target") {
+        let (name, value) = t.split_once('=').ok_or("--target NAME=VALUE")?;
+        let target: Target = name
+            .parse()
+            .map_err(|_| format!("--target {name}: step_length, velocity or step_time"))?;
+        model.set_targets(vec![(target, value.parse()?)]);
+        let ts = solve_imposed(&mut model, &sol.orbit, &ShootingOptions::default())?;
+        if !ts.converged() {
+            println!("the target does not solve: {:?}", ts.stop);
+            std::process::exit(1);
+        }
+        let m = model.margins(&ts.orbit, &MarginOptions::default())?;
+        return report(&model, &cfg, &names, &ts.orbit, &m, out);
+    }
     let best = best_margin(&mut model, &sol.orbit, &opts)?;
     println!("search     {} solves", best.solves);
     report(&model, &cfg, &names, &best.orbit, &best.margins, out)
