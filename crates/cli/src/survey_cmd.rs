@@ -104,6 +104,11 @@ pub struct SurveyArgs {
     /// Seed of the perturbations.
     #[arg(long, default_value = "1")]
     seed: u64,
+    /// The guided flow's longest segment, s: a flow whose segment's transition has not come
+    /// within it stops there. The slow orbits with a heel-strike on a flat trailing foot take
+    /// 4-5 s a step (docs/gait1-near-orbit.md), beyond the default.
+    #[arg(long, default_value = "2", value_parser = check::positive)]
+    tmax: f64,
     /// Integrator tolerance (rtol = atol), 1e-14 ..= 1e-2.
     #[arg(long, default_value = "1e-11", value_parser = check::integrator_tol)]
     rtol: f64,
@@ -196,6 +201,7 @@ fn cell(g: u8, variant: Variant, mass: f64, args: &SurveyArgs) -> Result<Value, 
     opts.candidates = args.candidates;
     opts.seed = args.seed;
     opts.best.budget = args.budget;
+    opts.t_max = args.tmax;
     let s = survey(&mut model, &start, from, lead_spec.as_ref(), &p0, &opts);
     let mut v = json!({
         "gait": g, "sequence": spec.text(), "variant": variant.name(), "mass": mass,
@@ -260,6 +266,7 @@ impl SurveyArgs {
             candidates: 3,
             budget: 20,
             seed: 1,
+            tmax: 2.0,
             rtol: 1e-11,
             threads: None,
             json: false,
@@ -270,7 +277,7 @@ impl SurveyArgs {
     pub(crate) fn command_line(&self) -> String {
         let list = |v: Vec<String>| v.join(",");
         format!(
-            "biped survey --gaits {} --mass {} --variants {} --flows {} --candidates {} --budget {} --seed {} --rtol {:e}",
+            "biped survey --gaits {} --mass {} --variants {} --flows {} --candidates {} --budget {} --seed {} --tmax {} --rtol {:e}",
             list(self.gaits.iter().map(|g| g.to_string()).collect()),
             list(self.mass.iter().map(|m| m.to_string()).collect()),
             list(self.variants.iter().map(|v| v.name().to_string()).collect()),
@@ -278,6 +285,7 @@ impl SurveyArgs {
             self.candidates,
             self.budget,
             self.seed,
+            self.tmax,
             self.rtol
         )
     }
