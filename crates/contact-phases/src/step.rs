@@ -31,6 +31,7 @@ use crate::record::{EventRecord, Failure, FailureKind, PhaseEntry, Sample, StepR
 use crate::section::{section_from_state, FullState};
 use crate::sim::{Simulator, MAX_INTEGRATOR_STEPS};
 
+pub mod event_map;
 mod pad;
 
 /// Where the dense samples of a walk go ([`crate::Walk::next_step`]). `()` wants none (and
