@@ -74,6 +74,7 @@ pub mod metrics;
 pub mod phase_jacobian;
 pub mod phase_system;
 pub mod record;
+pub mod reset_jacobian;
 pub mod section;
 pub mod sequence;
 pub mod sim;
