@@ -79,6 +79,7 @@ pub mod section;
 pub mod sequence;
 pub mod sim;
 pub mod step;
+pub mod variational;
 
 pub use config::tolerance_problem;
 pub use config::{

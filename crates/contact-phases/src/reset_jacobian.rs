@@ -241,6 +241,8 @@ pub struct EventJacobian {
     /// this event set: `dc/dx-` (`2n`, the projection included) of the mode's constant `c =
     /// tau_off + K_a delta_off`.
     pub heel_off: [Option<Vec<f64>>; 2],
+    /// [`EventJacobian::heel_off`] on consistent perturbations (the projection left out).
+    pub heel_off_consistent: [Option<Vec<f64>>; 2],
 }
 
 /// The reset Jacobian of the step loop's handling of a terminal crossing of `kind` at the
@@ -336,6 +338,7 @@ pub fn event_jacobian(
         }
     }
     let mut heel_off = [None, None];
+    let mut heel_off_consistent = [None, None];
     let c = *w.coords();
     let a = w.params().ankle;
     for leg in [Leg::One, Leg::Two] {
@@ -352,6 +355,10 @@ pub fn event_jacobian(
             }
             let at = if outcome.ended { 1 - i } else { i };
             heel_off[at] = Some(row);
+            let mut row = vec![0.0; 2 * n];
+            row[f] += k;
+            row[s] -= k;
+            heel_off_consistent[at] = Some(row);
         }
     }
     if outcome.ended {
@@ -369,6 +376,7 @@ pub fn event_jacobian(
         rx,
         rx_consistent: core,
         heel_off,
+        heel_off_consistent,
     })
 }
 

@@ -1,5 +1,5 @@
 //! The step loop's event handling as a function of the pre-event state: what
-//! [`StepRun`](super::StepRun) does at one terminal guard crossing (the projection onto the
+//! the step loop ([`crate::step`]) does at one terminal guard crossing (the projection onto the
 //! phase's constraints, then the crossing's handling: a release and the force check after it,
 //! a touchdown or knee-lock impact with its releases and foot resets, arming, an ankle-mode
 //! switch, and at foot-strike the leg swap of the step's end), with the very code the loop
