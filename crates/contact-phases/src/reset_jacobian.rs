@@ -63,7 +63,9 @@ use crate::impact::{arrival, touchdown, Touchdown, TouchdownOptions};
 use crate::phase_system::{GuardKind, PhaseSystem};
 use crate::section::FullState;
 use crate::sim::Simulator;
-pub use crate::step::event_map::{apply_event, crossings, Crossing, EventError, EventOutcome};
+pub use crate::step::event_map::{
+    apply_event, crossings, settled_start, Crossing, EventError, EventOutcome,
+};
 
 /// Why a reset Jacobian, guard gradient or saltation matrix could not be computed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

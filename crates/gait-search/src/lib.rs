@@ -81,6 +81,7 @@ pub mod simplest;
 pub mod study;
 pub mod summary;
 pub mod toe_rule;
+pub mod walker_variational;
 
 pub use compass::{CompassError, CompassGait, CompassOptions, CompassParams, CompassStep};
 pub use factory::{BuildError, CompassMapOptions, MapFactory};

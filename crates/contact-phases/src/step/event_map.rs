@@ -187,3 +187,14 @@ pub fn crossings(sim: &Simulator, start: &FullState) -> Result<Vec<Crossing>, Ev
         detail: "too many events".into(),
     })
 }
+
+/// The state a step from `start` integrates its first phase from: `start` after the step
+/// loop's initial force check (the contacts it releases let go, a foot left in the air reset).
+pub fn settled_start(sim: &Simulator, start: &FullState) -> Result<FullState, EventError> {
+    let mut run = StepRun::new(sim, start, 0);
+    run.settle()?;
+    if let Some(e) = failure_of(&run) {
+        return Err(e);
+    }
+    Ok(run.st)
+}

@@ -1,0 +1,67 @@
+//! `dP/dz` of the general engine's foot-strike map by the variational equations with
+//! saltation matrices ([`WalkerMap::variational_linearization`]) against central differences
+//! of the map ([`central_differences`]) at the fixed point of the `gait5` preset (Newton with
+//! the default options from the preset's start), and the section's own Jacobian checked on
+//! the way through the map's value.
+
+use contact_phases::WalkerConfig;
+use gait_search::{central_differences, find_fixed_point, NewtonOptions, StepMap, WalkerMap};
+
+#[test]
+fn gait5_variational_jacobian_agrees_with_differences_at_its_fixed_point() {
+    let map = WalkerMap::new(WalkerConfig::preset("gait5").unwrap()).unwrap();
+    let fp = find_fixed_point(&map, map.start(), &NewtonOptions::default()).unwrap();
+    let z = fp.z.clone();
+    let v = map.variational_linearization(&z).unwrap();
+    let step = map.apply(&z).unwrap();
+    let gap = v
+        .step
+        .z
+        .iter()
+        .zip(&step.z)
+        .fold(0.0f64, |g, (a, b)| g.max((a - b).abs()));
+    eprintln!("P(z): variational chain vs apply {gap:.1e}");
+    assert!(gap < 1e-9, "{gap:e}");
+    assert!((v.step.step_time - step.step_time).abs() < 1e-9);
+    assert!((v.step.step_length - step.step_length).abs() < 1e-9);
+    let d = central_differences(&map, &z, 1e-6).unwrap();
+    let err = (&v.jacobian - &d).amax();
+    let scale = d.amax();
+    eprintln!(
+        "z* = {z:?}\nvariational {:.10}\ndifferences {:.10}",
+        v.jacobian, d
+    );
+    eprintln!("|J_var - J_cd| = {err:.2e} (of {scale:.3e})");
+    assert!(err <= 1e-7 * scale.max(1.0), "{err:e}");
+    // A reference with less noise than the map's own 1e-6 central differences (whose
+    // error, 9e-8, is the map's integration noise divided by the step): fourth-order
+    // differences with steps 1e-4 and 1e-5.
+    for h in [1e-4, 1e-5] {
+        let d4 = fourth_order(&map, &z, h);
+        let e4 = (&v.jacobian - &d4).amax();
+        eprintln!(
+            "h {h:.0e}: |J_var - J_cd4| = {e4:.2e}, |J_cd(1e-6) - J_cd4| = {:.2e}",
+            (&d - &d4).amax()
+        );
+        assert!(e4 <= 1e-7 * scale.max(1.0), "{e4:e}");
+    }
+}
+
+/// Fourth-order central differences of the map, steps `h max(1, |z_j|)`.
+fn fourth_order(map: &WalkerMap, z: &[f64], h: f64) -> nalgebra::DMatrix<f64> {
+    let n = z.len();
+    let mut d = nalgebra::DMatrix::zeros(n, n);
+    for j in 0..n {
+        let hj = h * z[j].abs().max(1.0);
+        let at = |s: f64| {
+            let mut zp = z.to_vec();
+            zp[j] += s * hj;
+            map.apply(&zp).unwrap().z
+        };
+        let (p2, p1, m1, m2) = (at(2.0), at(1.0), at(-1.0), at(-2.0));
+        for i in 0..n {
+            d[(i, j)] = (-p2[i] + 8.0 * p1[i] - 8.0 * m1[i] + m2[i]) / (12.0 * hj);
+        }
+    }
+    d
+}
