@@ -5,11 +5,37 @@
 //! the way through the map's value.
 
 use contact_phases::WalkerConfig;
-use gait_search::{central_differences, find_fixed_point, NewtonOptions, StepMap, WalkerMap};
+use gait_search::{
+    central_differences, find_fixed_point, NewtonOptions, StepMap, WalkerMap, WalkerMapOptions,
+};
 
 #[test]
 fn gait5_variational_jacobian_agrees_with_differences_at_its_fixed_point() {
-    let map = WalkerMap::new(WalkerConfig::preset("gait5").unwrap()).unwrap();
+    check("gait5", None, &[1e-4, 1e-5]);
+}
+
+/// The other presets with a fixed point on the trailing-air section. Their maps are noisier
+/// than gait5's at the default tolerance `1e-12` (gait3: `|P|` to about 5e-12, so the
+/// central differences of step `h` are off by `5e-12 / h`, and steps of 1e-4 already straddle
+/// a change of the step's structure): the comparison is made at `1e-14`, where the
+/// fourth-order differences of step 1e-5 are good to about 1e-8. (At `1e-12` the variational
+/// Jacobian is within each difference quotient's noise: 7e-7 of the fourth-order 1e-5 one,
+/// 5e-6 of the 1e-6 central one, falling with the tolerance as the differences' error does.)
+#[test]
+fn other_presets_variational_jacobians_agree_with_differences() {
+    for preset in ["gait3", "gait4", "prototype", "compass-gait"] {
+        check(preset, Some(1e-14), &[1e-5]);
+    }
+}
+
+fn check(preset: &str, tol: Option<f64>, steps: &[f64]) {
+    eprintln!("== {preset}");
+    let opts = WalkerMapOptions {
+        rtol: tol.or(Some(1e-12)),
+        atol: tol.or(Some(1e-12)),
+        ..WalkerMapOptions::default()
+    };
+    let map = WalkerMap::with_options(WalkerConfig::preset(preset).unwrap(), opts).unwrap();
     let fp = find_fixed_point(&map, map.start(), &NewtonOptions::default()).unwrap();
     let z = fp.z.clone();
     let v = map.variational_linearization(&z).unwrap();
@@ -21,7 +47,7 @@ fn gait5_variational_jacobian_agrees_with_differences_at_its_fixed_point() {
         .zip(&step.z)
         .fold(0.0f64, |g, (a, b)| g.max((a - b).abs()));
     eprintln!("P(z): variational chain vs apply {gap:.1e}");
-    assert!(gap < 1e-9, "{gap:e}");
+    assert!(gap < 1e-9, "{preset}: {gap:e}");
     assert!((v.step.step_time - step.step_time).abs() < 1e-9);
     assert!((v.step.step_length - step.step_length).abs() < 1e-9);
     let d = central_differences(&map, &z, 1e-6).unwrap();
@@ -32,18 +58,20 @@ fn gait5_variational_jacobian_agrees_with_differences_at_its_fixed_point() {
         v.jacobian, d
     );
     eprintln!("|J_var - J_cd| = {err:.2e} (of {scale:.3e})");
-    assert!(err <= 1e-7 * scale.max(1.0), "{err:e}");
     // A reference with less noise than the map's own 1e-6 central differences (whose
     // error, 9e-8, is the map's integration noise divided by the step): fourth-order
     // differences with steps 1e-4 and 1e-5.
-    for h in [1e-4, 1e-5] {
+    for &h in steps {
         let d4 = fourth_order(&map, &z, h);
         let e4 = (&v.jacobian - &d4).amax();
         eprintln!(
             "h {h:.0e}: |J_var - J_cd4| = {e4:.2e}, |J_cd(1e-6) - J_cd4| = {:.2e}",
             (&d - &d4).amax()
         );
-        assert!(e4 <= 1e-7 * scale.max(1.0), "{e4:e}");
+        assert!(e4 <= 1e-7 * scale.max(1.0), "{preset}: {e4:e}");
+    }
+    if tol.is_none() {
+        assert!(err <= 1e-7 * scale.max(1.0), "{preset}: {err:e}");
     }
 }
 
