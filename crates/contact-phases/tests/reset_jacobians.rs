@@ -364,3 +364,55 @@ fn guard_gradients_agree_with_differences() {
 fn kinds_of(s: &FullState) -> (ContactKind, ContactKind, String) {
     kinds(s)
 }
+
+/// Bad inputs are typed errors, not panics.
+#[test]
+fn bad_inputs_are_typed_errors() {
+    use contact_phases::reset_jacobian::{saltation, ResetJacobianError};
+    use contact_phases::variational::{segment_sensitivity, Anchors};
+    let sim = sim("gait5");
+    let start = sim.start_state().unwrap();
+    let mut short = start.clone();
+    short.q.pop();
+    assert!(event_jacobian(&sim, &short, GuardKind::Arm).is_err());
+    assert!(apply_event(&sim, &short, GuardKind::Arm).is_err());
+    assert!(crossings(&sim, &short).is_err());
+    assert!(matches!(
+        event_jacobian(&sim, &start, GuardKind::PadSettled),
+        Err(ResetJacobianError::Unsupported(_))
+    ));
+    assert!(apply_event(&sim, &start, GuardKind::PadLeft).is_err());
+    assert!(matches!(
+        event_jacobian(
+            &sim,
+            &start,
+            GuardKind::Fall {
+                leg: Leg::One,
+                upper: true
+            }
+        ),
+        Err(ResetJacobianError::Unsupported(_))
+    ));
+    let w = sim.walker();
+    let hip = hip_torque(w, &sim.config().hip_torque, &start.hybrid);
+    let sys = PhaseSystem::new(w, &start.hybrid, hip, &sim.phase_options()).unwrap();
+    assert!(guard_gradient(&sys, GuardKind::KneeLock, &[0.0; 3]).is_err());
+    assert!(guard_gradient(
+        &sys,
+        GuardKind::Release {
+            leg: Leg::One,
+            point: FootPoint::Heel,
+            row: 99
+        },
+        &x_of(&start)
+    )
+    .is_err());
+    let eye = DMatrix::identity(2, 2);
+    assert!(matches!(
+        saltation(&eye, &[1.0, 0.0], &[0.0, 1.0], &[0.0, 1.0]),
+        Err(ResetJacobianError::Grazing { .. })
+    ));
+    assert!(saltation(&eye, &[1.0], &[0.0, 1.0], &[0.0, 1.0]).is_err());
+    assert!(segment_sensitivity(&sim, &start, &DMatrix::zeros(3, 1), Anchors::Fixed).is_err());
+    assert!(segment_sensitivity(&sim, &short, &DMatrix::zeros(16, 1), Anchors::Fixed).is_err());
+}

@@ -93,3 +93,29 @@ fn fourth_order(map: &WalkerMap, z: &[f64], h: f64) -> nalgebra::DMatrix<f64> {
     }
     d
 }
+
+/// The sections it does not differentiate yet, and bad `z`, are typed errors.
+#[test]
+fn unsupported_sections_and_bad_z_are_typed_errors() {
+    use contact_phases::ContactKind;
+    use gait_search::JacobianError;
+    let toe = WalkerMapOptions {
+        trailing: Some(ContactKind::Toe),
+        ..WalkerMapOptions::default()
+    };
+    let map = WalkerMap::with_options(WalkerConfig::preset("gait5").unwrap(), toe).unwrap();
+    let z = vec![0.1; map.dim()];
+    assert_eq!(
+        map.variational_linearization(&z),
+        Err(JacobianError::NoVariational)
+    );
+    let map = WalkerMap::new(WalkerConfig::preset("gait5").unwrap()).unwrap();
+    assert!(matches!(
+        map.variational_linearization(&[f64::NAN, 0.0, 0.0, 0.0]),
+        Err(JacobianError::StepFailed { .. })
+    ));
+    assert!(matches!(
+        map.variational_linearization(&[0.1]),
+        Err(JacobianError::StepFailed { .. })
+    ));
+}

@@ -70,11 +70,10 @@ pub fn apply_event(
     pre: &FullState,
     kind: GuardKind,
 ) -> Result<EventOutcome, EventError> {
-    if sim.config.sim.heel_pad.is_some()
-        && matches!(kind, GuardKind::PadLeft | GuardKind::PadSettled)
-    {
+    if matches!(kind, GuardKind::PadLeft | GuardKind::PadSettled) {
         return Err(EventError::HeelPad);
     }
+    check_state(sim, pre)?;
     let mut run = StepRun::new(sim, pre, 0);
     run.project()?;
     let ended = run.handle(kind)?;
@@ -105,6 +104,21 @@ pub fn apply_event(
     })
 }
 
+fn check_state(sim: &Simulator, s: &FullState) -> Result<(), EventError> {
+    let n = sim.walker.dof();
+    for (what, v) in [("q", &s.q), ("qdot", &s.qd)] {
+        if v.len() != n {
+            return Err(biped_model::ModelError::DimensionMismatch {
+                what,
+                expected: n,
+                got: v.len(),
+            }
+            .into());
+        }
+    }
+    Ok(())
+}
+
 /// One terminal crossing of a step: the integrated state at it (before the projection) and
 /// the guard's kind.
 #[derive(Debug, Clone, PartialEq)]
@@ -123,6 +137,7 @@ pub fn crossings(sim: &Simulator, start: &FullState) -> Result<Vec<Crossing>, Ev
     if sim.config.sim.heel_pad.is_some() {
         return Err(EventError::HeelPad);
     }
+    check_state(sim, start)?;
     let w = &sim.walker;
     let n = w.dof();
     let opts = SolverOptions {
@@ -191,6 +206,7 @@ pub fn crossings(sim: &Simulator, start: &FullState) -> Result<Vec<Crossing>, Ev
 /// The state a step from `start` integrates its first phase from: `start` after the step
 /// loop's initial force check (the contacts it releases let go, a foot left in the air reset).
 pub fn settled_start(sim: &Simulator, start: &FullState) -> Result<FullState, EventError> {
+    check_state(sim, start)?;
     let mut run = StepRun::new(sim, start, 0);
     run.settle()?;
     if let Some(e) = failure_of(&run) {
