@@ -74,10 +74,12 @@ pub mod metrics;
 pub mod phase_jacobian;
 pub mod phase_system;
 pub mod record;
+pub mod reset_jacobian;
 pub mod section;
 pub mod sequence;
 pub mod sim;
 pub mod step;
+pub mod variational;
 
 pub use config::tolerance_problem;
 pub use config::{
