@@ -17,9 +17,11 @@ pub struct FixedPointArgs {
     #[arg(long)]
     json: bool,
     /// How Newton and the Floquet multipliers get dP/dz: `variational` (the variational
-    /// equations with saltation matrices: the simplest walker and `--model compass-gait`),
-    /// `differences` (central differences, every model), or `auto` (variational where the
-    /// model has it, else differences).
+    /// equations with saltation matrices: the simplest walker, `--model compass-gait`, and the
+    /// general engine at its foot-strike section with the trailing foot in the air),
+    /// `differences` (central differences, every model), or `auto` (variational where it is
+    /// the cheaper: the simplest walker and the compass gait's reduced model; else
+    /// differences).
     #[arg(long, value_enum, default_value_t = JacobianArg::Auto)]
     jacobian: JacobianArg,
 }
@@ -27,7 +29,7 @@ pub struct FixedPointArgs {
 /// `--jacobian`.
 #[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
 pub enum JacobianArg {
-    /// Variational where the model has it, else central differences.
+    /// Variational where it is the cheaper, else central differences.
     Auto,
     /// The variational equations with saltation matrices.
     Variational,
@@ -102,7 +104,9 @@ pub fn fixed_point(args: &FixedPointArgs) -> Result<(String, bool), UserError> {
     if let Err(NewtonError::NoVariationalJacobian) = result {
         return Err(UserError(format!(
             "--jacobian variational: {} has no variational equations (they exist for \
-             --model simplest-walker and --model compass-gait; use --jacobian differences)",
+             --model simplest-walker, --model compass-gait and the general engine's \
+             foot-strike section with the trailing foot in the air; use --jacobian \
+             differences)",
             s.label()
         )));
     }

@@ -13,6 +13,7 @@
 
 use contact_phases::{section_names, ContactKind, PhaseError, Simulator, WalkerConfig};
 
+use crate::jacobian::{JacobianError, Linearization};
 use crate::map::{check_section, MapFailure, MapStep, StepMap};
 
 /// Options of a [`WalkerMap`].
@@ -166,5 +167,25 @@ impl StepMap for WalkerMap {
             step_length: record.step_length.unwrap_or(f64::NAN),
             record: Some(record),
         })
+    }
+
+    /// [`WalkerMap::variational_linearization`]: the trailing foot in the air, no heel pad
+    /// (`None` otherwise).
+    fn variational_jacobian(&self, z: &[f64]) -> Option<Result<Linearization, MapFailure>> {
+        match self.variational_linearization(z) {
+            Ok(l) => Some(Ok(l)),
+            Err(JacobianError::NoVariational) => None,
+            Err(JacobianError::StepFailed { failure, .. }) => Some(Err(failure)),
+            Err(e) => Some(Err(MapFailure::InvalidState {
+                reason: e.to_string(),
+            })),
+        }
+    }
+
+    /// `false`: at `gait5`'s fixed point the variational step took 55 ms and the `2 dim`
+    /// central differences 15 ms (plus 1.9 ms for the step itself), so
+    /// [`crate::JacobianMethod::Auto`] keeps the differences here.
+    fn variational_by_default(&self) -> bool {
+        false
     }
 }

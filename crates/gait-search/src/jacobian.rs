@@ -56,8 +56,9 @@ pub const DEFAULT_REL_STEP: f64 = 1e-6;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum JacobianMethod {
-    /// The map's variational equations where it has them
-    /// ([`StepMap::variational_jacobian`]), else central differences (default).
+    /// The map's variational equations where it has them and they are the cheaper
+    /// ([`StepMap::variational_jacobian`], [`StepMap::variational_by_default`]: the simplest
+    /// walker, the compass gait's reduced map), else central differences (default).
     #[default]
     Auto,
     /// The variational equations with saltation matrices; an error for a map without them.
@@ -217,7 +218,12 @@ pub(crate) fn linearize<M: StepMap + ?Sized>(
         z: z.to_vec(),
         failure,
     };
-    if opts.method != JacobianMethod::Differences {
+    let variational = match opts.method {
+        JacobianMethod::Variational => true,
+        JacobianMethod::Auto => map.variational_by_default(),
+        JacobianMethod::Differences => false,
+    };
+    if variational {
         match map.variational_jacobian(z) {
             Some(r) => return r.map_err(failed),
             None if opts.method == JacobianMethod::Variational => {

@@ -34,6 +34,14 @@ pub trait StepMap: Sync {
         None
     }
 
+    /// Whether [`crate::JacobianMethod::Auto`] uses [`StepMap::variational_jacobian`]: `true`
+    /// (the default) where the variational step is cheaper than central differences;
+    /// [`crate::WalkerMap`] says `false` (its variational step costs about three times the
+    /// `2 dim` difference steps, so it is used only when asked for).
+    fn variational_by_default(&self) -> bool {
+        true
+    }
+
     /// The step from `z` with `dP/dz`, by `opts.method`: the variational equations where the
     /// map has them ([`StepMap::variational_jacobian`]; [`crate::JacobianMethod::Auto`],
     /// [`crate::JacobianMethod::Variational`]), else central differences (`2 dim + 1`
@@ -56,6 +64,9 @@ impl<M: StepMap + ?Sized> StepMap for &M {
     fn variational_jacobian(&self, z: &[f64]) -> Option<Result<Linearization, MapFailure>> {
         (**self).variational_jacobian(z)
     }
+    fn variational_by_default(&self) -> bool {
+        (**self).variational_by_default()
+    }
 }
 
 impl<M: StepMap + ?Sized> StepMap for Box<M> {
@@ -70,6 +81,9 @@ impl<M: StepMap + ?Sized> StepMap for Box<M> {
     }
     fn variational_jacobian(&self, z: &[f64]) -> Option<Result<Linearization, MapFailure>> {
         (**self).variational_jacobian(z)
+    }
+    fn variational_by_default(&self) -> bool {
+        (**self).variational_by_default()
     }
 }
 

@@ -31,7 +31,10 @@
 //! variational equations ([`StepMap::variational_jacobian`]: [`crate::SimplestWalker`],
 //! [`crate::CompassGait`]) gives `dP/dz` from one augmented step instead of `2 dim`
 //! difference steps ([`crate::jacobian`]), exact to the integrator's accuracy;
-//! [`JacobianMethod::Differences`] keeps the differences above for every map.
+//! [`JacobianMethod::Differences`] keeps the differences above for every map. The general
+//! engine's [`crate::WalkerMap`] has them too (the trailing foot in the air), but only on
+//! request ([`JacobianMethod::Variational`]): its variational step costs more than the
+//! differences ([`StepMap::variational_by_default`]).
 //!
 //! The final Jacobian, at the accepted `z*`, is returned for the Floquet multipliers
 //! ([`crate::floquet()`]).

@@ -17,10 +17,10 @@
 //! gait; against a Richardson extrapolation of the differences (`h = 2e-5`, `1e-5`), which
 //! removes the `h^2` term, what is left is the integration error of both sides.
 
-use contact_phases::WalkerConfig;
+use contact_phases::{SectionEvent, WalkerConfig};
 use gait_search::{
     central_differences, find_fixed_point, CompassGait, JacobianError, JacobianMethod,
-    JacobianOptions, NewtonError, NewtonOptions, SimplestWalker, StepMap, WalkerMap,
+    JacobianOptions, NewtonError, NewtonOptions, SectionMap, SimplestWalker, StepMap,
 };
 use nalgebra::DMatrix;
 
@@ -186,7 +186,14 @@ fn newton_finds_the_same_fixed_point_with_either_jacobian() {
 
 #[test]
 fn variational_is_a_typed_error_where_a_map_has_none() {
-    let map = WalkerMap::new(WalkerConfig::preset("compass-gait").unwrap()).unwrap();
+    // The general engine has variational equations at its foot-strike section with the
+    // trailing foot in the air only: a section at the knee lock has none.
+    let map = SectionMap::new(
+        WalkerConfig::preset("prototype").unwrap(),
+        SectionEvent::KneeLock,
+        1e-12,
+    )
+    .unwrap();
     let z = map.start().to_vec();
     assert_eq!(
         map.jacobian(&z, &opts(JacobianMethod::Variational)),

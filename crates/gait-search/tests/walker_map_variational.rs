@@ -94,6 +94,29 @@ fn fourth_order(map: &WalkerMap, z: &[f64], h: f64) -> nalgebra::DMatrix<f64> {
     d
 }
 
+/// Through the `StepMap` interface: `--jacobian variational` gives the variational step,
+/// `auto` keeps central differences for the general engine (its variational step is the
+/// dearer), and both agree at gait5's fixed point.
+#[test]
+fn walker_map_jacobian_methods() {
+    use gait_search::{JacobianMethod, JacobianOptions};
+    let map = WalkerMap::new(WalkerConfig::preset("gait5").unwrap()).unwrap();
+    let fp = find_fixed_point(&map, map.start(), &NewtonOptions::default()).unwrap();
+    let with = |method| JacobianOptions {
+        method,
+        ..JacobianOptions::default()
+    };
+    let v = map
+        .jacobian(&fp.z, &with(JacobianMethod::Variational))
+        .unwrap();
+    let a = map.jacobian(&fp.z, &with(JacobianMethod::Auto)).unwrap();
+    assert_eq!(v.method, JacobianMethod::Variational);
+    assert_eq!(a.method, JacobianMethod::Differences);
+    let scale = a.jacobian.iter().fold(1.0f64, |m, x| m.max(x.abs()));
+    let worst = (&v.jacobian - &a.jacobian).amax();
+    assert!(worst <= 1e-6 * scale, "{worst:e} of {scale}");
+}
+
 /// The sections it does not differentiate yet, and bad `z`, are typed errors.
 #[test]
 fn unsupported_sections_and_bad_z_are_typed_errors() {
