@@ -150,7 +150,7 @@ fn cases(dir: &std::path::Path) -> Vec<Case> {
         c(&["fixed-point", "--model", "bogus"], 2, &["--model", "bogus"]),
         c(&["fixed-point", "--section", "bogus"], 2, &["--section", "bogus"]),
         c(&["fixed-point", "--jacobian", "bogus"], 2, &["--jacobian", "bogus"]),
-        c(&["fixed-point", "--preset", "compass-gait", "--jacobian", "variational"], 2, &["--jacobian variational", "differences"]),
+        c(&["fixed-point", "--preset", "prototype", "--section", "knee-lock", "--jacobian", "variational"], 2, &["--jacobian variational", "differences"]),
         // continue.
         c(&["continue", "--to", "-10", "--out", &out], 2, &["--to", "-10", "ankle.k_a"]),
         c(&["continue", "--to", "NaN", "--out", &out], 2, &["--to", "NaN"]),
