@@ -43,7 +43,7 @@
 //! is the derivative of the step-size sequence with respect to `z`, an effect of the size of
 //! the tolerance.
 
-use integrators::{Dop853, Dop853Options, Dopri5, Dopri5Options, Guard, Method, Solver, System};
+use integrators::{Guard, Solver, System};
 use nalgebra::DMatrix;
 use serde::Serialize;
 
@@ -330,48 +330,19 @@ impl<S: Linearizable> System for Variational<S> {
     }
 }
 
-/// Absolute tolerance given to the sensitivity components: so large that their error
-/// contributes nothing (squared, below `1e-190` of the state's) to the error norm.
-const UNCONTROLLED: f64 = 1e100;
-
 /// A solver for a [`Variational`] system of state dimension `n` and total dimension `total`,
 /// with the sensitivities excluded from error control (module docs). Hairer's error norm is
 /// the root mean square over all `total` components; the uncontrolled ones add nothing to the
 /// sum but count in the mean, so the state's tolerances are scaled by `sqrt(n / total)` to
 /// give the state exactly the error norm, hence the step sizes, of the plain system.
-/// [`Method::Rk4`] has no error control and is built as `base` says.
+/// `rk4` has no error control and is built as `base` says. The one solver of this kind,
+/// shared with the general engine's ([`contact_phases::variational::variational_solver`]).
 pub(crate) fn variational_solver(
     base: &integrators::SolverOptions,
     n: usize,
     total: usize,
 ) -> Result<Solver, integrators::Error> {
-    let c = (n as f64 / total as f64).sqrt();
-    let tol = |v: f64, rest: f64| {
-        let mut t = vec![v * c; n];
-        t.resize(total, rest);
-        integrators::Tolerance::PerComponent(t)
-    };
-    Ok(match base.method {
-        Method::Rk4 => Solver::new(base)?,
-        Method::Dopri5 => Solver::Dopri5(Dopri5::new(Dopri5Options {
-            rtol: tol(base.rtol, 0.0),
-            atol: tol(base.atol, UNCONTROLLED),
-            h_max: base.h_max,
-            fixed_step: base.fixed_step,
-            max_steps: base.max_steps,
-            events: base.events,
-            ..Dopri5Options::default()
-        })?),
-        Method::Dop853 => Solver::Dop853(Dop853::new(Dop853Options {
-            rtol: tol(base.rtol, 0.0),
-            atol: tol(base.atol, UNCONTROLLED),
-            h_max: base.h_max,
-            fixed_step: base.fixed_step,
-            max_steps: base.max_steps,
-            events: base.events,
-            ..Dop853Options::default()
-        })?),
-    })
+    contact_phases::variational::variational_solver(base, n, total)
 }
 
 /// The sensitivity of the post-event state to the section coordinates (module docs, steps
