@@ -85,8 +85,9 @@ struct Watch<'r, 'a, 's> {
 /// so the piece's absolute work is `|Delta W_HIP|`. Extra piece ends change nothing, so only
 /// a crossing missed altogether (two within one integrator step) costs accuracy. The signed
 /// work is smooth and error-controlled; its absolute value, integrated directly, has a kink at
-/// each sign change that made the step-size control reject steps (about a third of them in
-/// the `gait3` preset's step).
+/// each sign change that made the step-size control reject steps (in the `gait3` preset's
+/// step, 19 of 109 step attempts were rejected, 4 of 82 once the kink was gone; 1358 and 1058
+/// right-hand sides).
 #[derive(Debug, Clone, Copy)]
 struct HipPieces {
     /// Index of `W_HIP` in the phase system's state.
