@@ -75,6 +75,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::constraints::{Constraint, ConstraintSet, Stabilization, Workspace, MAX_ROWS};
+use crate::dense::{backward, cholesky_rel, forward};
 use crate::error::ModelError;
 use crate::walker::{JointTorques, Leg, Point, Walker, MAX_DOF};
 
@@ -417,7 +418,7 @@ impl KktFactor {
             f.phi[r][..n].copy_from_slice(row);
         }
         f.l = f.mass;
-        cholesky(&mut f.l, n, 0.0)
+        cholesky_rel(&mut f.l, n, 0.0)
             .map_err(|(pivot, value)| ModelError::SingularMassMatrix { pivot, value })?;
         let mut smax: f64 = 0.0;
         for r in 0..m {
@@ -434,7 +435,7 @@ impl KktFactor {
             }
             smax = smax.max(f.s[a][a]);
         }
-        cholesky(&mut f.s, m, 1e-13 * smax).map_err(|(pivot, value)| {
+        cholesky_rel(&mut f.s, m, 1e-13 * smax).map_err(|(pivot, value)| {
             ModelError::SingularConstraints {
                 row: set.row_names().get(pivot).cloned().unwrap_or_default(),
                 value,
@@ -811,58 +812,5 @@ impl Walker {
         let mut out = ImpactDerivatives::new();
         self.impact_derivatives_into(q, qd_minus, set, &mut ws, &mut out)?;
         Ok(out)
-    }
-}
-
-/// In-place Cholesky of the leading `n x n` block (lower triangle), failing with
-/// `(pivot, value)` at a pivot not above `min_pivot` or not finite.
-fn cholesky<const N: usize>(
-    a: &mut [[f64; N]; N],
-    n: usize,
-    min_pivot: f64,
-) -> Result<(), (usize, f64)> {
-    let n = n.min(N);
-    for j in 0..n {
-        let mut d = a[j][j];
-        for k in 0..j {
-            d -= a[j][k] * a[j][k];
-        }
-        if !(d > min_pivot && d < f64::INFINITY) {
-            return Err((j, d));
-        }
-        let d = d.sqrt();
-        a[j][j] = d;
-        for i in j + 1..n {
-            let mut s = a[i][j];
-            for k in 0..j {
-                s -= a[i][k] * a[j][k];
-            }
-            a[i][j] = s / d;
-        }
-    }
-    Ok(())
-}
-
-/// Solve `L x = b` in place.
-fn forward<const N: usize>(l: &[[f64; N]; N], n: usize, b: &mut [f64; N]) {
-    let n = n.min(N);
-    for i in 0..n {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= l[i][k] * b[k];
-        }
-        b[i] = s / l[i][i];
-    }
-}
-
-/// Solve `L^T x = b` in place.
-fn backward<const N: usize>(l: &[[f64; N]; N], n: usize, b: &mut [f64; N]) {
-    let n = n.min(N);
-    for i in (0..n).rev() {
-        let mut s = b[i];
-        for k in i + 1..n {
-            s -= l[k][i] * b[k];
-        }
-        b[i] = s / l[i][i];
     }
 }

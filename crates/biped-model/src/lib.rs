@@ -55,6 +55,7 @@
 #![deny(missing_docs)]
 
 pub mod constraints;
+mod dense;
 pub mod derivatives;
 pub mod error;
 pub mod params;
