@@ -300,6 +300,30 @@ impl SegmentSensitivity {
     }
 }
 
+/// The phase system of `state`'s hybrid state, as the step loop builds it, after checking
+/// the state's dimensions.
+fn phase_of<'s>(
+    sim: &'s Simulator,
+    state: &FullState,
+) -> Result<PhaseSystem<'s>, ResetJacobianError> {
+    let w = sim.walker();
+    let n = w.dof();
+    if state.q.len() != n || state.qd.len() != n {
+        return Err(ResetJacobianError::Dimension {
+            what: "start state",
+            expected: n,
+            got: state.q.len().min(state.qd.len()),
+        });
+    }
+    let hip = hip_torque(w, &sim.config().hip_torque, &state.hybrid);
+    Ok(PhaseSystem::new(
+        w,
+        &state.hybrid,
+        hip,
+        &sim.phase_options(),
+    )?)
+}
+
 fn integration_failure(detail: &str) -> ResetJacobianError {
     ResetJacobianError::Event(EventError::Failure {
         kind: crate::record::FailureKind::Numerical,
@@ -336,17 +360,8 @@ pub fn segment_sensitivity(
             })
         }
     };
-    if start.q.len() != n || start.qd.len() != n {
-        return Err(ResetJacobianError::Dimension {
-            what: "start state",
-            expected: n,
-            got: start.q.len().min(start.qd.len()),
-        });
-    }
     let k = phi0.ncols();
-    let opts = sim.phase_options();
-    let hip = hip_torque(w, &sim.config().hip_torque, &start.hybrid);
-    let sys = PhaseSystem::new(w, &start.hybrid, hip, &opts)?;
+    let sys = phase_of(sim, start)?;
     let mut vp = VariationalPhase::new(sys, k);
     let dim = vp.phase_dim();
     let total = vp.dim();
@@ -404,8 +419,7 @@ pub fn segment_sensitivity(
     let mut f_minus = phase_velocity(vp.phase_mut(), &x_minus)?;
     f_minus.extend([0.0; HEEL_OFF_ROWS]);
     let post = &event.outcome.state;
-    let hip_post = hip_torque(w, &sim.config().hip_torque, &post.hybrid);
-    let mut next = PhaseSystem::new(w, &post.hybrid, hip_post, &opts)?;
+    let mut next = phase_of(sim, post)?;
     let x_plus: Vec<f64> = post.q.iter().chain(&post.qd).copied().collect();
     let mut f_plus = phase_velocity(&mut next, &x_plus)?;
     f_plus.extend([0.0; HEEL_OFF_ROWS]);
@@ -464,16 +478,7 @@ pub fn segment(
 ) -> Result<(FullState, GuardKind, EventOutcome), ResetJacobianError> {
     let w = sim.walker();
     let n = w.dof();
-    if start.q.len() != n || start.qd.len() != n {
-        return Err(ResetJacobianError::Dimension {
-            what: "start state",
-            expected: n,
-            got: start.q.len().min(start.qd.len()),
-        });
-    }
-    let opts = sim.phase_options();
-    let hip = hip_torque(w, &sim.config().hip_torque, &start.hybrid);
-    let mut sys = PhaseSystem::new(w, &start.hybrid, hip, &opts)?;
+    let mut sys = phase_of(sim, start)?;
     let mut y = Vec::with_capacity(sys.dim());
     y.extend_from_slice(&start.q);
     y.extend_from_slice(&start.qd);

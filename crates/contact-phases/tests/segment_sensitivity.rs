@@ -18,21 +18,10 @@ use contact_phases::variational::{
 use contact_phases::{FullState, Simulator, WalkerConfig};
 use nalgebra::DMatrix;
 
+mod sensitivity_common;
+use sensitivity_common::{with_x, x_of};
+
 const H: f64 = 1e-5;
-
-fn x_of(s: &FullState) -> Vec<f64> {
-    s.q.iter().chain(&s.qd).copied().collect()
-}
-
-fn with_x(s: &FullState, x: &[f64]) -> FullState {
-    let n = s.q.len();
-    FullState {
-        t: s.t,
-        q: x[..n].to_vec(),
-        qd: x[n..].to_vec(),
-        hybrid: s.hybrid,
-    }
-}
 
 fn kinds(s: &FullState) -> String {
     format!(
