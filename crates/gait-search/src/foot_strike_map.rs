@@ -182,8 +182,8 @@ impl StepMap for WalkerMap {
         }
     }
 
-    /// `false`: at `gait5`'s fixed point the variational step took 55 ms and the `2 dim`
-    /// central differences 15 ms (plus 1.9 ms for the step itself), so
+    /// `false`: in one timing run at `gait5`'s fixed point the variational step took 55 ms and
+    /// the `2 dim` central differences 15 ms (plus 1.9 ms for the step itself), so
     /// [`crate::JacobianMethod::Auto`] keeps the differences here.
     fn variational_by_default(&self) -> bool {
         false
