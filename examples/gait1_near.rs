@@ -41,11 +41,11 @@ use biped::phases::record::sequence_text;
 use biped::phases::section::section_names;
 use biped::phases::sequence::SequenceSpec;
 use biped::phases::{
-    section_from_state, ContactKind, FullState, ImpulseRule, PaperLabel, Simulator, WalkerConfig,
+    section_from_state, ContactKind, ImpulseRule, PaperLabel, Simulator, WalkerConfig,
 };
 use biped::search::imposed::{
-    best_margin, solve_imposed, survey, BestMarginOptions, ImposedWalker, MarginOptions, Margins,
-    SurveyOptions, Target,
+    best_margin, free_step_start, solve_imposed, survey, BestMarginOptions, ImposedWalker,
+    MarginOptions, Margins, SurveyOptions, Target,
 };
 use biped::search::shooting::{Orbit, ShootingOptions};
 use biped::search::{find_fixed_point, params, NewtonOptions, WalkerMap, WalkerMapOptions};
@@ -338,29 +338,6 @@ fn stage_survey(o: &HashMap<String, String>) -> Res<()> {
         std::process::exit(1);
     };
     report(&model, &cfg, &names, orbit, m, out)
-}
-
-/// Where the free engine's step from `start` first enters the shape of one of `spec`'s
-/// segments (the earliest of them in `spec`): that state and the segment.
-fn free_step_start(
-    sim: &Simulator,
-    start: &FullState,
-    spec: &SequenceSpec,
-) -> Option<(FullState, usize)> {
-    let (rec, _) = sim.step(start).ok()?;
-    let text = sequence_text(&rec.phases);
-    let fspec = SequenceSpec::parse(&text, sim.walker()).ok()?;
-    let mut fm = ImposedWalker::new(sim.clone(), fspec.clone(), vec![]);
-    let orbit = fm.guess_from_step(start).ok()?;
-    let (j, i) = (0..spec.segments.len()).find_map(|j| {
-        let want = spec.segments[j].shape;
-        fspec
-            .segments
-            .iter()
-            .position(|s| s.shape == want)
-            .map(|i| (j, i))
-    })?;
-    Some((fm.segment_start(&orbit, i).ok()?, j))
 }
 
 /// The compass search of the margin over `--free` from a converged orbit.

@@ -11,12 +11,11 @@
 
 use clap::{Args, ValueEnum};
 use contact_phases::impact::release_unilateral;
-use contact_phases::record::sequence_text;
 use contact_phases::sequence::SequenceSpec;
 use contact_phases::{
-    ArrivalAnkle, FullState, HeelStrikeKnee, ImpulseRule, Simulator, Unilateral, WalkerConfig,
+    ArrivalAnkle, HeelStrikeKnee, ImpulseRule, Simulator, Unilateral, WalkerConfig,
 };
-use gait_search::imposed::{survey, ImposedWalker, SurveyOptions};
+use gait_search::imposed::{free_step_start, survey, ImposedWalker, SurveyOptions};
 use rayon::prelude::*;
 use serde_json::{json, Value};
 
@@ -130,29 +129,6 @@ fn gait_def(g: u8) -> (&'static str, &'static str, Option<&'static str>) {
         4 => ("A B C D E G I L", "gait4", Some("B C D E G I L")),
         _ => ("B C D E G I J M", "gait5", None),
     }
-}
-
-/// Where the free engine's step from `start` first enters the shape (contacts and knee) of
-/// one of `spec`'s segments, the earliest of them in `spec`: that state and the segment.
-fn free_step_start(
-    sim: &Simulator,
-    start: &FullState,
-    spec: &SequenceSpec,
-) -> Option<(FullState, usize)> {
-    let (rec, _) = sim.step(start).ok()?;
-    let text = sequence_text(&rec.phases);
-    let fspec = SequenceSpec::parse(&text, sim.walker()).ok()?;
-    let mut fm = ImposedWalker::new(sim.clone(), fspec.clone(), vec![]);
-    let orbit = fm.guess_from_step(start).ok()?;
-    let (j, i) = (0..spec.segments.len()).find_map(|j| {
-        let want = spec.segments[j].shape;
-        fspec
-            .segments
-            .iter()
-            .position(|s| s.shape == want)
-            .map(|i| (j, i))
-    })?;
-    Some((fm.segment_start(&orbit, i).ok()?, j))
 }
 
 /// One cell of the survey, as JSON.

@@ -137,7 +137,7 @@ pub use continuation::{
     MarginContinuationSpec, MarginPoint,
 };
 pub use margin::{MarginEntry, MarginOptions, Margins, Quantity};
-pub use survey::{survey, Survey, SurveyOptions};
+pub use survey::{free_step_start, survey, Survey, SurveyOptions};
 
 /// A segment's phase system with only the guards a shot acts on (the ankle's switch to mode
 /// 2): the free engine's other events would restart the integrator at points that move with

@@ -17,11 +17,36 @@
 //! solves and the margin search's budget, all in [`SurveyOptions`] and in the result. A survey
 //! that finds no orbit, or only orbits of negative margin, is not a proof that none exists.
 
+use contact_phases::record::sequence_text;
 use contact_phases::sequence::SequenceSpec;
-use contact_phases::{AnkleMode, FullState};
+use contact_phases::{AnkleMode, FullState, Simulator};
 
 use super::{best_margin, solve_imposed, BestMargin, BestMarginOptions, ImposedWalker, Margins};
 use crate::shooting::{Orbit, ShootingOptions, ShootingStop};
+
+/// Where the free engine's step from `start` first enters the shape (contacts and knee) of
+/// one of `spec`'s segments, the earliest of them in `spec`: that state and the segment
+/// (`None` where the free step fails or enters none of them). The start of a survey cell.
+pub fn free_step_start(
+    sim: &Simulator,
+    start: &FullState,
+    spec: &SequenceSpec,
+) -> Option<(FullState, usize)> {
+    let (rec, _) = sim.step(start).ok()?;
+    let text = sequence_text(&rec.phases);
+    let fspec = SequenceSpec::parse(&text, sim.walker()).ok()?;
+    let mut fm = ImposedWalker::new(sim.clone(), fspec.clone(), vec![]);
+    let orbit = fm.guess_from_step(start).ok()?;
+    let (j, i) = (0..spec.segments.len()).find_map(|j| {
+        let want = spec.segments[j].shape;
+        fspec
+            .segments
+            .iter()
+            .position(|s| s.shape == want)
+            .map(|i| (j, i))
+    })?;
+    Some((fm.segment_start(&orbit, i).ok()?, j))
+}
 
 /// Options of [`survey`].
 #[derive(Debug, Clone, PartialEq)]
