@@ -6,7 +6,11 @@
 //!     at its stable gait (2 coordinates: 4 maps by differences, one 12-dimensional
 //!     integration by the variational equations);
 //! (b) the compass-gait preset through its reduced path at the preset's tolerances (1e-10),
-//!     at its fixed point (4 coordinates: 8 maps, one 20-dimensional integration).
+//!     at its fixed point (4 coordinates: 8 maps, one 20-dimensional integration);
+//! (c) the `gait5` preset through the general engine ([`WalkerMap`], trailing foot in the
+//!     air, the preset's tolerances), at its fixed point (4 coordinates: 8 maps by
+//!     differences, one pass of the variational equations over the step's segments);
+//! (d) the `gait3` preset likewise (its tolerances, 1e-10).
 //!
 //! `cargo bench --bench jacobian -- --warm-up-time 1 --measurement-time 3`
 
@@ -15,7 +19,7 @@ use std::hint::black_box;
 use biped::phases::WalkerConfig;
 use biped::search::{
     central_differences, find_fixed_point, CompassGait, JacobianMethod, JacobianOptions,
-    NewtonOptions, SimplestWalker, StepMap,
+    NewtonOptions, SimplestWalker, StepMap, WalkerMap,
 };
 use criterion::{criterion_group, criterion_main, Criterion};
 
@@ -58,5 +62,14 @@ fn bench_compass(c: &mut Criterion) {
     group(c, "jacobian_compass_reduced_tol1e-10", &map, &fp.z);
 }
 
-criterion_group!(benches, bench_simplest, bench_compass);
+fn bench_general(c: &mut Criterion) {
+    for preset in ["gait5", "gait3"] {
+        let config = WalkerConfig::preset(preset).expect("preset");
+        let map = WalkerMap::new(config).expect("the map");
+        let fp = find_fixed_point(&map, map.start(), &NewtonOptions::default()).expect("the gait");
+        group(c, &format!("jacobian_{preset}_general"), &map, &fp.z);
+    }
+}
+
+criterion_group!(benches, bench_simplest, bench_compass, bench_general);
 criterion_main!(benches);

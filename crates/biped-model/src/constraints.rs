@@ -718,6 +718,120 @@ impl Walker {
     }
 }
 
+impl Workspace {
+    /// Solve `M_q x - Phi^T y = a`, `Phi x = b` in place (`a` becomes `x`, `b` becomes `y`),
+    /// for up to [`MAX_CHUNK`] right-hand sides side by side (their substitutions are
+    /// independent chains), with the factors that the last [`Walker::kkt_solve_into`] left
+    /// here (`M_q = L L^T`, `Y = L^-1 Phi^T`, the Cholesky factor of `S = Y^T Y`), by the Schur
+    /// complement as eq. (11) itself: the tangent solves of [`Walker::kkt_tangents_into`]
+    /// ([`crate::derivatives`]), which share the matrix of the solve they differentiate.
+    ///
+    /// Without the solve's step of refinement: the sensitivities need about 8 digits, and
+    /// the refinement changed none of the step Jacobians of `tests/walker_map_variational.rs`
+    /// in its first three digits of their disagreement with differences (gait3, gait4, gait5,
+    /// prototype, compass gait), while it cost a sixth of a variational step.
+    pub(crate) fn solve_factored(&self, a: &mut [[f64; MAX_DOF]], b: &mut [[f64; MAX_ROWS]]) {
+        // A constant dimension for each topology's, as the KKT solve: the loops unroll.
+        match self.n {
+            4 => self.solve_factored_n::<4>(a, b),
+            5 => self.solve_factored_n::<5>(a, b),
+            6 => self.solve_factored_n::<6>(a, b),
+            7 => self.solve_factored_n::<7>(a, b),
+            8 => self.solve_factored_n::<8>(a, b),
+            _ => self.solve_factored_n::<MAX_DOF>(a, b),
+        }
+    }
+
+    /// [`Workspace::solve_factored`] for `n = min(N, self.n)` coordinates.
+    #[inline(always)]
+    fn solve_factored_n<const N: usize>(
+        &self,
+        a: &mut [[f64; MAX_DOF]],
+        b: &mut [[f64; MAX_ROWS]],
+    ) {
+        let (n, m) = (self.n.min(N).min(MAX_DOF), self.m.min(MAX_ROWS));
+        let k = a.len().min(b.len()).min(MAX_CHUNK);
+        let (a, b) = (&mut a[..k], &mut b[..k]);
+        let l = &self.l;
+        // w = L^-1 a in place, the right-hand sides side by side (independent chains).
+        for i in 0..n {
+            let li = &l[i];
+            for ac in a.iter_mut() {
+                let mut s = ac[i];
+                for kk in 0..i {
+                    s -= li[kk] * ac[kk];
+                }
+                ac[i] = s * li[i];
+            }
+        }
+        // S y = b - Y^T w
+        for (ac, bc) in a.iter().zip(b.iter_mut()) {
+            for r in 0..m {
+                let yr = &self.y[r];
+                let mut v = bc[r];
+                for kk in 0..n {
+                    v -= yr[kk] * ac[kk];
+                }
+                bc[r] = v;
+            }
+        }
+        chol_solve_many(&self.s, m, b);
+        // x = L^-T (w + Y y)
+        for (ac, bc) in a.iter_mut().zip(b.iter()) {
+            for r in 0..m {
+                let yr = &self.y[r];
+                for kk in 0..n {
+                    ac[kk] += yr[kk] * bc[r];
+                }
+            }
+        }
+        backward_many(l, n, a);
+    }
+}
+
+/// [`chol_solve`] on several right-hand sides side by side.
+#[inline(always)]
+fn chol_solve_many(l: &[[f64; MAX_ROWS]; MAX_ROWS], m: usize, xs: &mut [[f64; MAX_ROWS]]) {
+    let m = m.min(MAX_ROWS);
+    for i in 0..m {
+        let li = &l[i];
+        for x in xs.iter_mut() {
+            let mut s = x[i];
+            for kk in 0..i {
+                s -= li[kk] * x[kk];
+            }
+            x[i] = s * li[i];
+        }
+    }
+    for i in (0..m).rev() {
+        for x in xs.iter_mut() {
+            let mut s = x[i];
+            for kk in i + 1..m {
+                s -= l[kk][i] * x[kk];
+            }
+            x[i] = s * l[i][i];
+        }
+    }
+}
+
+/// Most right-hand sides of one [`Workspace::solve_factored`].
+pub(crate) const MAX_CHUNK: usize = 8;
+
+/// [`backward`] on several right-hand sides side by side.
+#[inline(always)]
+fn backward_many(l: &[[f64; MAX_DOF]; MAX_DOF], n: usize, xs: &mut [[f64; MAX_DOF]]) {
+    let n = n.min(MAX_DOF);
+    for i in (0..n).rev() {
+        for x in xs.iter_mut() {
+            let mut s = x[i];
+            for kk in i + 1..n {
+                s -= l[kk][i] * x[kk];
+            }
+            x[i] = s * l[i][i];
+        }
+    }
+}
+
 /// Iterative refinement: with the constraint-row defect `d` in `ws.defect[..m]`, solve
 /// `S dl = d`, then `lambda += dl` and `out += M^-1 Phi^T dl = L^-T Y dl`.
 fn refine(ws: &mut Workspace) {

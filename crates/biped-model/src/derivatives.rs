@@ -74,10 +74,12 @@
 // Index loops mirror the matrix formulas of the doc comments.
 #![allow(clippy::needless_range_loop)]
 
-use crate::constraints::{Constraint, ConstraintSet, Stabilization, Workspace, MAX_ROWS};
+use crate::constraints::{
+    Constraint, ConstraintSet, Stabilization, Workspace, MAX_CHUNK, MAX_ROWS,
+};
 use crate::dense::{backward, cholesky_rel, forward};
 use crate::error::ModelError;
-use crate::walker::{JointTorques, Leg, Point, Walker, MAX_DOF};
+use crate::walker::{point_kinematics, JointTorques, Leg, Point, Pose, Walker, MAX_DOF};
 
 /// Number of torque inputs of [`JointTorques`] that [`KktDerivatives`] differentiates with
 /// respect to (see [`TorqueInput`]).
@@ -154,6 +156,19 @@ impl TorqueInput {
         }
         t
     }
+}
+
+/// One direction `(dq, dqdot, du)` of a tangent (Jacobian-vector) derivative of the KKT solve
+/// ([`Walker::kkt_tangents_into`]): `dq` and `dqd` have the walker's `n` entries, `du` one per
+/// [`TorqueInput`] in the order of [`TorqueInput::index`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KktTangent<'a> {
+    /// The direction's `q` part.
+    pub dq: &'a [f64],
+    /// The direction's `qdot` part.
+    pub dqd: &'a [f64],
+    /// The direction's torque-input part.
+    pub du: [f64; TORQUE_INPUTS],
 }
 
 /// The derivatives of one KKT solve (eq. 11) with respect to the state `x = (q, qdot)` and
@@ -327,31 +342,70 @@ struct PointKin {
     rho: [[f64; 2]; MAX_DOF],
     s: [[f64; 2]; MAX_DOF],
     conv: [f64; 2],
+    /// The coordinates whose column is not structurally zero, each once, in the order of
+    /// the Jacobian's columns: `x_h`, `y_h`, then the chain's angles (at most three).
+    nz: [usize; 5],
+    nnz: usize,
 }
 
 impl PointKin {
+    /// The coordinates of the structurally nonzero columns (`x_h`, `y_h` first).
+    fn cols(&self) -> &[usize] {
+        &self.nz[..self.nnz]
+    }
+
+    /// The angles among [`PointKin::cols`] (the columns with a turning part).
+    fn angles(&self) -> &[usize] {
+        &self.nz[2.min(self.nnz)..self.nnz]
+    }
+
     fn new(w: &Walker, p: Point, q: &[f64], qd: &[f64]) -> Result<PointKin, ModelError> {
-        let jac = w.jacobian(p, q)?;
-        let conv = w.convective(p, q, qd)?;
+        PointKin::at(w, p, &Pose::new(q), qd)
+    }
+
+    /// [`PointKin::new`] at a pose whose sines and cosines are already computed.
+    fn at(w: &Walker, p: Point, pose: &Pose, qd: &[f64]) -> Result<PointKin, ModelError> {
         let mut k = PointKin {
             t: [[0.0; 2]; MAX_DOF],
             rho: [[0.0; 2]; MAX_DOF],
             s: [[0.0; 2]; MAX_DOF],
-            conv,
+            conv: [0.0; 2],
+            nz: [0; 5],
+            nnz: 0,
         };
+        k.fill(w, p, pose, qd)?;
+        Ok(k)
+    }
+
+    /// Overwrite with the data of point `p` at `pose` (in place: the tangent loops reuse one,
+    /// so the arrays are neither moved nor cleared beyond the columns last set).
+    fn fill(&mut self, w: &Walker, p: Point, pose: &Pose, qd: &[f64]) -> Result<(), ModelError> {
+        let (_, jac, conv) = point_kinematics(w, p, pose, qd)?;
+        for i in 0..self.nnz {
+            let j = self.nz[i];
+            self.t[j] = [0.0; 2];
+            self.rho[j] = [0.0; 2];
+            self.s[j] = [0.0; 2];
+        }
+        self.nnz = 0;
+        self.conv = conv;
         for &(i, c) in jac.columns() {
             let i = i.min(MAX_DOF - 1);
-            k.t[i][0] += c[0];
-            k.t[i][1] += c[1];
+            if !self.nz[..self.nnz].contains(&i) && self.nnz < self.nz.len() {
+                self.nz[self.nnz] = i;
+                self.nnz += 1;
+            }
+            self.t[i][0] += c[0];
+            self.t[i][1] += c[1];
             // Columns of the angles (index >= 2) are `J R c`: `R c = (c_y, -c_x)`.
             if i >= 2 {
-                k.rho[i][0] += c[1];
-                k.rho[i][1] -= c[0];
-                k.s[i][0] += c[0];
-                k.s[i][1] += c[1];
+                self.rho[i][0] += c[1];
+                self.rho[i][1] -= c[0];
+                self.s[i][0] += c[0];
+                self.s[i][1] += c[1];
             }
         }
-        Ok(k)
+        Ok(())
     }
 
     /// `T_p v`.
@@ -566,111 +620,45 @@ impl Walker {
         qdd[..n].copy_from_slice(ws.solution());
         let mut lambda = [0.0; MAX_ROWS];
         lambda[..m].copy_from_slice(ws.multipliers());
-        let c = *self.coords();
-        let g = self.gravity_vector();
-        let (a2, b2) = (2.0 * stab.alpha, stab.beta * stab.beta);
-        // Partials of R (rows of `dr`) and C (rows of `dc`) with respect to the variables:
-        // q_j at column j, qdot_j at n + j, input k at 2n + k.
-        let mut dr = [[0.0; MAX_DOF]; MAX_COLS];
-        let mut dc = [[0.0; MAX_ROWS]; MAX_COLS];
-        let (cq, cqd, cu) = (0, n, 2 * n);
-        // The point masses: sum_p T_p^T m_p (a_p - g).
-        for pm in self.point_masses() {
-            let k = PointKin::new(self, pm.point, q, qd)?;
-            let ta = k.apply(n, &qdd[..n]);
-            let acc = [k.conv[0] + ta[0] - g[0], k.conv[1] + ta[1] - g[1]];
-            for j in 2..n {
-                dr[cq + j][j] -= pm.mass * dot(k.rho[j], acc);
-                let u = [
-                    -k.rho[j][0] * qdd[j] - k.s[j][0] * qd[j] * qd[j],
-                    -k.rho[j][1] * qdd[j] - k.s[j][1] * qd[j] * qd[j],
-                ];
-                let v = [-2.0 * k.rho[j][0] * qd[j], -2.0 * k.rho[j][1] * qd[j]];
-                for i in 0..n {
-                    dr[cq + j][i] += pm.mass * dot(k.t[i], u);
-                    dr[cqd + j][i] += pm.mass * dot(k.t[i], v);
-                }
-            }
+        // The unit directions: q_j at column j, qdot_j at n + j, input k at 2n + k.
+        let mut units = [[0.0; MAX_DOF]; MAX_DOF];
+        for (j, u) in units.iter_mut().enumerate() {
+            u[j] = 1.0;
         }
-        // The constraint rows: -Phi^T F_f and C.
-        for group in row_groups(set) {
-            match group {
-                RowGroup::Joint(r) => {
-                    let r = r.min(MAX_ROWS - 1);
-                    for j in 0..n {
-                        dc[cq + j][r] += b2 * fac.phi[r][j];
-                        dc[cqd + j][r] += a2 * fac.phi[r][j];
-                    }
-                }
-                RowGroup::Point(p, rows) => {
-                    let k = PointKin::new(self, p, q, qd)?;
-                    let f = point_force(rows, &lambda[..m]);
-                    for j in 0..n {
-                        dr[cq + j][j] += dot(k.rho[j], f);
-                        for (comp, row) in rows.iter().enumerate() {
-                            let Some(r) = *row else { continue };
-                            let r = r.min(MAX_ROWS - 1);
-                            dc[cq + j][r] += -k.rho[j][comp] * qdd[j]
-                                - k.s[j][comp] * qd[j] * qd[j]
-                                - a2 * k.rho[j][comp] * qd[j]
-                                + b2 * k.t[j][comp];
-                            dc[cqd + j][r] += -2.0 * k.rho[j][comp] * qd[j] + a2 * k.t[j][comp];
-                        }
-                    }
-                }
-            }
+        let zero = [0.0; MAX_DOF];
+        let mut tangents = [KktTangent {
+            dq: &zero[..n],
+            dqd: &zero[..n],
+            du: [0.0; TORQUE_INPUTS],
+        }; MAX_COLS];
+        for j in 0..n {
+            tangents[j].dq = &units[j][..n];
+            tangents[n + j].dqd = &units[j][..n];
         }
-        // The inputs and the spring and damper laws of the parameters: -Q.
-        if let Some((p, force)) = torques.point_force {
-            if self.has_point(p) {
-                let k = PointKin::new(self, p, q, qd)?;
-                for j in 0..n {
-                    dr[cq + j][j] += dot(k.rho[j], force);
-                    dr[cu + TorqueInput::PointForceX.index()][j] -= k.t[j][0];
-                    dr[cu + TorqueInput::PointForceY.index()][j] -= k.t[j][1];
-                }
-            }
+        for k in 0..TORQUE_INPUTS {
+            tangents[2 * n + k].du[k] = 1.0;
         }
-        // A torque `tau` on `on` with reaction on `reaction` adds `tau (e_on - e_reaction)`
-        // to Q: its partial `d tau / dz` subtracts that from dR/dz.
-        let mut torque = |var: usize, on: usize, reaction: usize, dtau: f64| {
-            dr[var][on] -= dtau;
-            dr[var][reaction] += dtau;
-        };
-        torque(cu + TorqueInput::Hip.index(), c.theta2, c.theta1, 1.0);
-        if let Some(i2s) = c.theta2s {
-            let kn = &self.params().knee;
-            let i2 = c.theta2;
-            torque(cu + TorqueInput::Knee.index(), i2s, i2, 1.0);
-            torque(cq + i2s, i2s, i2, -kn.stiffness);
-            torque(cq + i2, i2s, i2, kn.stiffness);
-            torque(cqd + i2s, i2s, i2, -kn.damping);
-            torque(cqd + i2, i2s, i2, kn.damping);
-        }
-        let ca = self.params().ankle.damping;
-        for leg in [Leg::One, Leg::Two] {
-            if let Some(f) = c.foot(leg) {
-                let s = c.shank(leg);
-                torque(cu + TorqueInput::Ankle(leg).index(), f, s, 1.0);
-                torque(cqd + f, f, s, -ca);
-                torque(cqd + s, f, s, ca);
-            }
-        }
+        let cols = 2 * n + TORQUE_INPUTS;
+        let mut a = [[0.0; MAX_DOF]; MAX_COLS];
+        let mut b = [[0.0; MAX_ROWS]; MAX_COLS];
+        self.tangent_rhs(
+            q,
+            qd,
+            (&qdd, &lambda),
+            torques,
+            set,
+            stab,
+            ws,
+            &tangents[..cols],
+            (&mut a[..cols], &mut b[..cols]),
+        )?;
         // One KKT solve per variable: [M, -Phi^T; Phi, 0] [dq''; dF_f] = -[dR; dC].
         out.n = n;
         out.m = m;
         out.qdd = qdd;
         out.lambda = lambda;
-        for col in 0..2 * n + TORQUE_INPUTS {
-            let mut a = [0.0; MAX_DOF];
-            let mut b = [0.0; MAX_ROWS];
-            for i in 0..n {
-                a[i] = -dr[col][i];
-            }
-            for r in 0..m {
-                b[r] = -dc[col][r];
-            }
-            let (x, y) = fac.solve(&a, &b);
+        for col in 0..cols {
+            let (x, y) = fac.solve(&a[col], &b[col]);
             if col < 2 * n {
                 for i in 0..n {
                     out.dqdd_dx[i][col] = x[i];
@@ -697,6 +685,257 @@ impl Walker {
             finite(&out.dlambda_du[r], "constraint force derivatives")?;
         }
         Ok(())
+    }
+
+    /// `-[dR/dz t; dC/dz t]` of the [module docs](self) for each tangent `t` of `tangents`
+    /// (into `rhs.0[i]`, `rhs.1[i]`), at the solve `sol = (q'', F_f)` of `(q, qdot,
+    /// torques)`, the rows of `Phi` read from `ws`. The partials of the module docs contracted
+    /// with the direction: per mass or point, `O(n)` per tangent.
+    #[allow(clippy::too_many_arguments)]
+    fn tangent_rhs(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        sol: (&[f64; MAX_DOF], &[f64; MAX_ROWS]),
+        torques: &JointTorques,
+        set: &ConstraintSet,
+        stab: Stabilization,
+        ws: &Workspace,
+        tangents: &[KktTangent<'_>],
+        rhs: (&mut [[f64; MAX_DOF]], &mut [[f64; MAX_ROWS]]),
+    ) -> Result<(), ModelError> {
+        let (qdd, lambda) = sol;
+        let (ra, rb) = rhs;
+        let n = self.dof().min(MAX_DOF);
+        let m = set.rows().min(MAX_ROWS);
+        for t in tangents {
+            if t.dq.len() < n || t.dqd.len() < n {
+                return Err(ModelError::DimensionMismatch {
+                    what: "tangent direction",
+                    expected: n,
+                    got: t.dq.len().min(t.dqd.len()),
+                });
+            }
+        }
+        let k = tangents.len().min(ra.len()).min(rb.len());
+        // dR t into ra, dC t into rb; negated at the end.
+        for i in 0..k {
+            ra[i] = [0.0; MAX_DOF];
+            rb[i] = [0.0; MAX_ROWS];
+        }
+        let pose = Pose::new(q);
+        let mut kin = PointKin::at(self, Point::Hip, &pose, qd)?;
+        let c = *self.coords();
+        let g = self.gravity_vector();
+        let (a2, b2) = (2.0 * stab.alpha, stab.beta * stab.beta);
+        // The point masses: sum_p T_p^T m_p (a_p - g). With `u_j = -rho_j q''_j - s_j
+        // qdot_j^2`, `v_j = -2 rho_j qdot_j`: `dR_j -= m rho_j.(a_p - g) dq_j`, `dR_i += m t_i .
+        // sum_j (u_j dq_j + v_j dqdot_j)`.
+        for pm in self.point_masses() {
+            kin.fill(self, pm.point, &pose, qd)?;
+            let mut ta = [0.0; 2];
+            for &j in kin.cols() {
+                ta[0] += kin.t[j][0] * qdd[j];
+                ta[1] += kin.t[j][1] * qdd[j];
+            }
+            let acc = [kin.conv[0] + ta[0] - g[0], kin.conv[1] + ta[1] - g[1]];
+            let mut racc = [0.0; MAX_DOF];
+            let mut u = [[0.0; 2]; MAX_DOF];
+            let mut v = [[0.0; 2]; MAX_DOF];
+            for &j in kin.angles() {
+                racc[j] = pm.mass * dot(kin.rho[j], acc);
+                for comp in 0..2 {
+                    u[j][comp] = -kin.rho[j][comp] * qdd[j] - kin.s[j][comp] * qd[j] * qd[j];
+                    v[j][comp] = -2.0 * kin.rho[j][comp] * qd[j];
+                }
+            }
+            for (t, r) in tangents.iter().zip(ra.iter_mut()).take(k) {
+                let mut uu = [0.0; 2];
+                for &j in kin.angles() {
+                    for comp in 0..2 {
+                        uu[comp] += u[j][comp] * t.dq[j] + v[j][comp] * t.dqd[j];
+                    }
+                    r[j] -= racc[j] * t.dq[j];
+                }
+                for &i in kin.cols() {
+                    r[i] += pm.mass * dot(kin.t[i], uu);
+                }
+            }
+        }
+        // The constraint rows: -Phi^T F_f and C.
+        for group in row_groups(set) {
+            match group {
+                RowGroup::Joint(row) => {
+                    let row = row.min(MAX_ROWS - 1);
+                    let phi = ws.phi_row(row);
+                    for (t, r) in tangents.iter().zip(rb.iter_mut()).take(k) {
+                        let mut v = 0.0;
+                        for j in 0..n.min(phi.len()) {
+                            v += phi[j] * (b2 * t.dq[j] + a2 * t.dqd[j]);
+                        }
+                        r[row] += v;
+                    }
+                }
+                RowGroup::Point(p, rows) => {
+                    kin.fill(self, p, &pose, qd)?;
+                    let f = point_force(rows, &lambda[..m]);
+                    let mut rf = [0.0; MAX_DOF];
+                    // dC/dq_j and dC/dqdot_j of each constrained component.
+                    let mut cq = [[0.0; MAX_DOF]; 2];
+                    let mut cqd = [[0.0; MAX_DOF]; 2];
+                    for &j in kin.cols() {
+                        rf[j] = dot(kin.rho[j], f);
+                        for comp in 0..2 {
+                            cq[comp][j] = -kin.rho[j][comp] * qdd[j]
+                                - kin.s[j][comp] * qd[j] * qd[j]
+                                - a2 * kin.rho[j][comp] * qd[j]
+                                + b2 * kin.t[j][comp];
+                            cqd[comp][j] = -2.0 * kin.rho[j][comp] * qd[j] + a2 * kin.t[j][comp];
+                        }
+                    }
+                    for (i, t) in tangents.iter().enumerate().take(k) {
+                        for &j in kin.angles() {
+                            ra[i][j] += rf[j] * t.dq[j];
+                        }
+                        for (comp, row) in rows.iter().enumerate() {
+                            let Some(row) = *row else { continue };
+                            let mut v = 0.0;
+                            for &j in kin.cols() {
+                                v += cq[comp][j] * t.dq[j] + cqd[comp][j] * t.dqd[j];
+                            }
+                            rb[i][row.min(MAX_ROWS - 1)] += v;
+                        }
+                    }
+                }
+            }
+        }
+        // The inputs and the spring and damper laws of the parameters: -Q.
+        let (ifx, ify) = (
+            TorqueInput::PointForceX.index(),
+            TorqueInput::PointForceY.index(),
+        );
+        if let Some((p, force)) = torques.point_force {
+            if self.has_point(p) {
+                kin.fill(self, p, &pose, qd)?;
+                for (t, r) in tangents.iter().zip(ra.iter_mut()).take(k) {
+                    for &j in kin.cols() {
+                        r[j] += dot(kin.rho[j], force) * t.dq[j]
+                            - kin.t[j][0] * t.du[ifx]
+                            - kin.t[j][1] * t.du[ify];
+                    }
+                }
+            }
+        }
+        // A torque `tau` on `on` with reaction on `reaction` adds `tau (e_on - e_reaction)` to
+        // Q: its change `dtau` subtracts that from dR.
+        let ca = self.params().ankle.damping;
+        for (t, r) in tangents.iter().zip(ra.iter_mut()).take(k) {
+            let mut torque = |on: usize, reaction: usize, dtau: f64| {
+                r[on] -= dtau;
+                r[reaction] += dtau;
+            };
+            torque(c.theta2, c.theta1, t.du[TorqueInput::Hip.index()]);
+            if let Some(i2s) = c.theta2s {
+                let kn = &self.params().knee;
+                let i2 = c.theta2;
+                let spring = -kn.stiffness * (t.dq[i2s] - t.dq[i2]);
+                let damper = -kn.damping * (t.dqd[i2s] - t.dqd[i2]);
+                torque(i2s, i2, t.du[TorqueInput::Knee.index()] + spring + damper);
+            }
+            for leg in [Leg::One, Leg::Two] {
+                if let Some(f) = c.foot(leg) {
+                    let s = c.shank(leg);
+                    let damper = -ca * (t.dqd[f] - t.dqd[s]);
+                    torque(f, s, t.du[TorqueInput::Ankle(leg).index()] + damper);
+                }
+            }
+        }
+        for i in 0..k {
+            ra[i].iter_mut().for_each(|v| *v = -*v);
+            rb[i].iter_mut().for_each(|v| *v = -*v);
+        }
+        Ok(())
+    }
+
+    /// Tangent (Jacobian-vector) derivatives of the KKT solve of eq. (11): for each direction
+    /// `t = (dq, dqdot, du)` of `tangents`, `dq'' = (dq''/dx) (dq, dqdot) + (dq''/du) du` into
+    /// `dqdd[i * n..(i + 1) * n]` and the multipliers' `dF_f` into `dlambda[i * m..(i + 1) *
+    /// m]` (`n` coordinates, `m` rows of `set`). The directional form of
+    /// [`Walker::kkt_derivatives_into`] (the same partials, [module docs](self)), for the
+    /// variational equations of a few columns: one solve per direction, with the factors of
+    /// the KKT solve itself.
+    ///
+    /// `ws` must hold [`Walker::kkt_solve_into`] at exactly `(q, qd, torques, set, stab)` (the
+    /// factors and the solution are read from it, not recomputed); a workspace of another
+    /// dimension or row count is a [`ModelError::DimensionMismatch`].
+    #[allow(clippy::too_many_arguments)]
+    pub fn kkt_tangents_into(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        torques: &JointTorques,
+        set: &ConstraintSet,
+        stab: Stabilization,
+        ws: &Workspace,
+        tangents: &[KktTangent<'_>],
+        dqdd: &mut [f64],
+        dlambda: &mut [f64],
+    ) -> Result<(), ModelError> {
+        self.check_len("q", q)?;
+        self.check_len("qdot", qd)?;
+        let n = self.dof().min(MAX_DOF);
+        let m = set.rows().min(MAX_ROWS);
+        if ws.solution().len() != n || ws.multipliers().len() != m {
+            return Err(ModelError::DimensionMismatch {
+                what: "workspace of the KKT solve (rows)",
+                expected: m,
+                got: ws.multipliers().len(),
+            });
+        }
+        let k = tangents.len();
+        if dqdd.len() != k * n {
+            return Err(ModelError::DimensionMismatch {
+                what: "tangent accelerations output",
+                expected: k * n,
+                got: dqdd.len(),
+            });
+        }
+        if dlambda.len() != k * m {
+            return Err(ModelError::DimensionMismatch {
+                what: "tangent multipliers output",
+                expected: k * m,
+                got: dlambda.len(),
+            });
+        }
+        let mut qdd = [0.0; MAX_DOF];
+        qdd[..n].copy_from_slice(ws.solution());
+        let mut lambda = [0.0; MAX_ROWS];
+        lambda[..m].copy_from_slice(ws.multipliers());
+        const CHUNK: usize = MAX_CHUNK;
+        let mut a = [[0.0; MAX_DOF]; CHUNK];
+        let mut b = [[0.0; MAX_ROWS]; CHUNK];
+        for (ci, chunk) in tangents.chunks(CHUNK).enumerate() {
+            let kc = chunk.len();
+            self.tangent_rhs(
+                q,
+                qd,
+                (&qdd, &lambda),
+                torques,
+                set,
+                stab,
+                ws,
+                chunk,
+                (&mut a[..kc], &mut b[..kc]),
+            )?;
+            ws.solve_factored(&mut a[..kc], &mut b[..kc]);
+            for i in 0..kc {
+                let col = ci * CHUNK + i;
+                dqdd[col * n..(col + 1) * n].copy_from_slice(&a[i][..n]);
+                dlambda[col * m..(col + 1) * m].copy_from_slice(&b[i][..m]);
+            }
+        }
+        finite(dqdd, "tangent accelerations")?;
+        finite(dlambda, "tangent constraint forces")
     }
 
     /// [`Walker::kkt_derivatives_into`] with its own workspace, returning the result.

@@ -65,7 +65,7 @@ pub use constraints::{
     Constraint, ConstraintSet, ImpactSolution, KktSolution, Residual, RowId, Stabilization,
     Workspace, MAX_ROWS,
 };
-pub use derivatives::{ImpactDerivatives, KktDerivatives, TorqueInput, TORQUE_INPUTS};
+pub use derivatives::{ImpactDerivatives, KktDerivatives, KktTangent, TorqueInput, TORQUE_INPUTS};
 pub use error::ModelError;
 pub use params::{
     Ankle, Body, BodyKind, FeetKind, Foot, Knee, Segment, Topology, WalkerParams, MAX_FOOT_INERTIA,

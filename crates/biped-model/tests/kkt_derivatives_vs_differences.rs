@@ -20,7 +20,12 @@
 //! - `d(q'', F_f)/du` against the same difference in each torque input with the step
 //!   `1e3`: the solve is affine in the inputs, so there is no truncation and a large step
 //!   only divides the rounding;
-//! - `d(qdot^+, I)/d(q, qdot^-)` likewise against `impact_solve_into`.
+//! - `d(qdot^+, I)/d(q, qdot^-)` likewise against `impact_solve_into`;
+//! - the tangent solves of `kkt_tangents_into` along three random directions of `(q, qdot,
+//!   u)`, with the factors the solve left in its workspace: against the exact derivatives
+//!   above contracted with the direction (to `TOL / 100`: the same partials, another solve)
+//!   and against the fourth-order difference of the solve along the direction, step `h`
+//!   (to `TOL`, relative to the largest entry).
 //!
 //! The disagreement is measured row by row: `max_j |exact_ij - diff_ij| / max_j |diff_ij|`
 //! (rows whose largest entry is below `1e-8` of the whole matrix's are measured against that
@@ -28,8 +33,8 @@
 
 mod common;
 use biped_model::{
-    BodyKind, Constraint, ConstraintSet, FeetKind, JointTorques, Leg, Point, Stabilization,
-    TorqueInput, Walker, WalkerParams, Workspace, TORQUE_INPUTS,
+    BodyKind, Constraint, ConstraintSet, FeetKind, JointTorques, KktTangent, Leg, Point,
+    Stabilization, TorqueInput, Walker, WalkerParams, Workspace, TORQUE_INPUTS,
 };
 use common::*;
 use rand::Rng;
@@ -270,6 +275,9 @@ struct Worst {
     state: f64,
     torque: f64,
     impact: f64,
+    /// The tangent solves (`kkt_tangents_into`) against the exact derivatives contracted
+    /// with the direction and against a directional difference.
+    tangent: f64,
 }
 
 fn check_case(w: &Walker, case: Case, stab: Stabilization, seed: u64) -> Worst {
@@ -283,6 +291,7 @@ fn check_case_h(w: &Walker, case: Case, stab: Stabilization, seed: u64, hx: f64,
         state: 0.0,
         torque: 0.0,
         impact: 0.0,
+        tangent: 0.0,
     };
     let mut ws = Workspace::new();
     for _ in 0..STATES {
@@ -296,6 +305,72 @@ fn check_case_h(w: &Walker, case: Case, stab: Stabilization, seed: u64, hx: f64,
         w.kkt_solve_into(&q, &qd, &tq, &set, stab, &mut ws).unwrap();
         assert_eq!(d.qdd(), ws.solution());
         assert_eq!(d.multipliers(), ws.multipliers());
+
+        // Tangent solves along three random directions of (q, qdot, u), with the factors the
+        // solve just left in `ws`.
+        let dirs: Vec<(Vec<f64>, Vec<f64>, [f64; TORQUE_INPUTS])> = (0..3)
+            .map(|_| {
+                let dq: Vec<f64> = (0..n).map(|_| r.random_range(-1.0..1.0)).collect();
+                let dqd: Vec<f64> = (0..n).map(|_| r.random_range(-1.0..1.0)).collect();
+                let du = [0; TORQUE_INPUTS].map(|_| r.random_range(-1.0..1.0));
+                (dq, dqd, du)
+            })
+            .collect();
+        let tangents: Vec<KktTangent> = dirs
+            .iter()
+            .map(|(dq, dqd, du)| KktTangent { dq, dqd, du: *du })
+            .collect();
+        let mut tqdd = vec![0.0; 3 * n];
+        let mut tlam = vec![0.0; 3 * m];
+        w.kkt_tangents_into(
+            &q, &qd, &tq, &set, stab, &ws, &tangents, &mut tqdd, &mut tlam,
+        )
+        .unwrap();
+        for (t, (dq, dqd, du)) in dirs.iter().enumerate() {
+            let dx: Vec<f64> = dq.iter().chain(dqd).copied().collect();
+            let contract = |row: &[f64], rowu: &[f64; TORQUE_INPUTS]| -> f64 {
+                row.iter().zip(&dx).map(|(a, b)| a * b).sum::<f64>()
+                    + rowu.iter().zip(du).map(|(a, b)| a * b).sum::<f64>()
+            };
+            let exact: Vec<f64> = (0..n)
+                .map(|i| contract(d.dqdd_dx(i), d.dqdd_du(i)))
+                .chain((0..m).map(|k| contract(d.dlambda_dx(k), d.dlambda_du(k))))
+                .collect();
+            let tangent: Vec<f64> = tqdd[t * n..(t + 1) * n]
+                .iter()
+                .chain(&tlam[t * m..(t + 1) * m])
+                .copied()
+                .collect();
+            // A directional fourth-order difference in s of the solve at (x, u) + s (dx, du).
+            let mut along = |s: &[f64]| -> Vec<f64> {
+                let s = s[0];
+                let qs: Vec<f64> = (0..n).map(|i| q[i] + s * dq[i]).collect();
+                let qds: Vec<f64> = (0..n).map(|i| qd[i] + s * dqd[i]).collect();
+                let mut t = tq;
+                for (k, input) in TorqueInput::ALL.iter().enumerate() {
+                    t = input.with_value(&t, input.value(&tq) + s * du[k]);
+                }
+                w.kkt_solve_into(&qs, &qds, &t, &set, stab, &mut ws)
+                    .unwrap();
+                ws.solution()
+                    .iter()
+                    .chain(ws.multipliers())
+                    .copied()
+                    .collect()
+            };
+            let diff = difference(&[0.0], 0, hx, &mut along);
+            let rel = |a: &[f64], b: &[f64]| {
+                let scale = max_abs(b).max(f64::MIN_POSITIVE);
+                a.iter()
+                    .zip(b)
+                    .fold(0.0f64, |e, (x, y)| e.max((x - y).abs()))
+                    / scale
+            };
+            worst.tangent = worst
+                .tangent
+                .max(rel(&tangent, &exact) * 1e2)
+                .max(rel(&tangent, &diff));
+        }
 
         // State derivatives.
         let x: Vec<f64> = q.iter().chain(&qd).copied().collect();
@@ -397,10 +472,15 @@ fn kkt_and_impact_derivatives_agree_with_differences() {
                     stab.beta
                 );
                 println!(
-                    "{label:<72} kkt d/dx {:.1e}  kkt d/du {:.1e}  impact d/dx {:.1e}",
-                    worst.state, worst.torque, worst.impact
+                    "{label:<72} kkt d/dx {:.1e}  kkt d/du {:.1e}  impact d/dx {:.1e}  \
+                     tangents {:.1e}",
+                    worst.state, worst.torque, worst.impact, worst.tangent
                 );
-                if !(worst.state < TOL && worst.torque < TOL && worst.impact < TOL) {
+                if !(worst.state < TOL
+                    && worst.torque < TOL
+                    && worst.impact < TOL
+                    && worst.tangent < TOL)
+                {
                     failures.push(label);
                 }
             }

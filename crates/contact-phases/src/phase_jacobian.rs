@@ -34,16 +34,20 @@ use integrators::System;
 use crate::phase_system::{PhaseSystem, W_ANKLE, W_DAMP, W_HIP, W_PAD};
 
 /// The heel's height and velocity with their derivatives with respect to `x = (q, qdot)`.
-struct HeelKinematics {
-    y: f64,
-    v: [f64; 2],
+pub(crate) struct HeelKinematics {
+    pub(crate) y: f64,
+    pub(crate) v: [f64; 2],
     /// `d y / dx` (`2n` entries, the `qdot` half zero).
-    dy: [f64; 2 * MAX_DOF],
+    pub(crate) dy: [f64; 2 * MAX_DOF],
     /// `d v_k / dx`.
-    dv: [[f64; 2 * MAX_DOF]; 2],
+    pub(crate) dv: [[f64; 2 * MAX_DOF]; 2],
 }
 
-fn heel_kinematics(w: &Walker, q: &[f64], qd: &[f64]) -> Result<HeelKinematics, ModelError> {
+pub(crate) fn heel_kinematics(
+    w: &Walker,
+    q: &[f64],
+    qd: &[f64],
+) -> Result<HeelKinematics, ModelError> {
     let n = w.dof().min(MAX_DOF);
     let p = Point::Heel(Leg::Two);
     let at = w.position(p, q)?;

@@ -451,6 +451,12 @@ impl<'a> PhaseSystem<'a> {
         Ok(())
     }
 
+    /// The workspace and the torques of the last [`PhaseSystem::solve_at`] (its factors are
+    /// what the tangent solves of the variational equations reuse).
+    pub(crate) fn last_solve(&self) -> (&Workspace, &JointTorques) {
+        (&self.ws, &self.torques)
+    }
+
     /// The accelerations `q''` of the last [`PhaseSystem::solve_at`].
     pub fn accelerations(&self) -> &[f64] {
         self.ws.solution()

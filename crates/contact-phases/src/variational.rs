@@ -37,7 +37,10 @@ use integrators::{
 };
 use nalgebra::DMatrix;
 
-use biped_model::{KktDerivatives, Leg, ModelError, Stabilization, TorqueInput, Workspace};
+use biped_model::{
+    KktDerivatives, KktTangent, Leg, ModelError, Stabilization, TorqueInput, Workspace,
+    TORQUE_INPUTS,
+};
 
 use crate::error::StepError;
 use crate::hybrid::AnkleMode;
@@ -49,6 +52,9 @@ use crate::reset_jacobian::{
 use crate::section::FullState;
 use crate::sim::{Simulator, MAX_INTEGRATOR_STEPS};
 use crate::step::event_map::EventError;
+
+/// Columns of the sensitivity solved together ([`VariationalPhase`]'s tangent solves).
+const CHUNK: usize = 8;
 
 /// Sensitivity rows beyond `x = (q, qdot)`: the heel-off constants `c_1`, `c_2` of the two
 /// ankles ([`crate::reset_jacobian`]'s module docs), constant within a phase.
@@ -65,8 +71,9 @@ pub struct VariationalPhase<'a> {
     /// `2n + HEEL_OFF_ROWS`.
     m: usize,
     k: usize,
-    /// `A = df/dy` of the phase, row-major `dim x dim` (scratch).
-    a: Vec<f64>,
+    /// Tangent accelerations and multipliers of one chunk of columns (scratch).
+    dqdd: Vec<f64>,
+    dlam: Vec<f64>,
     /// Which ankles are in their heel-off mode (their `c` enters the vector field).
     heel_off: [bool; 2],
     error: Option<ModelError>,
@@ -131,7 +138,8 @@ impl<'a> VariationalPhase<'a> {
             dim,
             m,
             k,
-            a: vec![0.0; dim * dim],
+            dqdd: Vec::new(),
+            dlam: Vec::new(),
             heel_off,
             error: None,
         }
@@ -152,6 +160,102 @@ impl<'a> VariationalPhase<'a> {
         self.dim
     }
 
+    /// `Phi' = A_xx Phi_x + B Phi_c` column by column, as Jacobian-vector products: for each
+    /// column `(dq, dqdot, dc)` the torque inputs' change `du` (the ankle laws' slopes, the
+    /// heel-off constants, a heel pad's force through the heel's height and velocity: the
+    /// chain rule of [`PhaseSystem::rhs_jacobian`] applied to the column) and one tangent solve
+    /// with the factors of the phase's own KKT solve at `ys`
+    /// ([`biped_model::Walker::kkt_tangents_into`]), so `A` is never formed. `ys` must be the
+    /// state the phase's right-hand side was just evaluated at.
+    fn tangent_flow(
+        &mut self,
+        ys: &[f64],
+        phi: &[f64],
+        dphi: &mut [f64],
+    ) -> Result<(), ModelError> {
+        let m = self.m;
+        let mx = m - HEEL_OFF_ROWS;
+        let n = mx / 2;
+        let sys = &self.inner;
+        let w = sys.walker();
+        let c = *w.coords();
+        let params = w.params();
+        let h = sys.hybrid();
+        let (q, qd) = (&ys[..n], &ys[n..mx]);
+        let mut slope = [None; 2];
+        for leg in [Leg::One, Leg::Two] {
+            if let Some(f) = c.foot(leg) {
+                let s = h.ankle[leg.index()].slope(params.ankle.k_a, params.ankle.k_b);
+                slope[leg.index()] = Some((f, c.shank(leg), s));
+            }
+        }
+        let pad = match sys.pad() {
+            Some(ctx) => {
+                let heel = crate::phase_jacobian::heel_kinematics(w, q, qd)?;
+                let (_, df) = ctx.pad.force_derivatives(heel.y, heel.v);
+                Some((heel, df))
+            }
+            None => None,
+        };
+        let (ws, tq) = sys.last_solve();
+        let rows = sys.constraints().rows();
+        self.dqdd.resize(CHUNK * n, 0.0);
+        self.dlam.resize(CHUNK * rows, 0.0);
+        for (ci, chunk) in phi.chunks(CHUNK * m).enumerate() {
+            let mut tangents = [KktTangent {
+                dq: &[],
+                dqd: &[],
+                du: [0.0; TORQUE_INPUTS],
+            }; CHUNK];
+            for (t, col) in tangents.iter_mut().zip(chunk.chunks_exact(m)) {
+                t.dq = &col[..n];
+                t.dqd = &col[n..mx];
+                for leg in [Leg::One, Leg::Two] {
+                    let l = leg.index();
+                    if let Some((f, s, k)) = slope[l] {
+                        let mut du = k * (col[f] - col[s]);
+                        if self.heel_off[l] {
+                            du += col[mx + l];
+                        }
+                        t.du[TorqueInput::Ankle(leg).index()] = du;
+                    }
+                }
+                if let Some((heel, df)) = &pad {
+                    let dot = |g: &[f64]| -> f64 {
+                        g[..mx].iter().zip(&col[..mx]).map(|(a, b)| a * b).sum()
+                    };
+                    let (dy, dvx, dvy) = (dot(&heel.dy), dot(&heel.dv[0]), dot(&heel.dv[1]));
+                    for (k, input) in [TorqueInput::PointForceX, TorqueInput::PointForceY]
+                        .into_iter()
+                        .enumerate()
+                    {
+                        t.du[input.index()] = df[k][0] * dy + df[k][1] * dvx + df[k][2] * dvy;
+                    }
+                }
+            }
+            let kc = chunk.len() / m;
+            w.kkt_tangents_into(
+                q,
+                qd,
+                tq,
+                sys.constraints(),
+                Stabilization::default(),
+                ws,
+                &tangents[..kc],
+                &mut self.dqdd[..kc * n],
+                &mut self.dlam[..kc * rows],
+            )?;
+            for (i, col) in chunk.chunks_exact(m).enumerate() {
+                let j = ci * CHUNK + i;
+                let dcol = &mut dphi[j * m..(j + 1) * m];
+                dcol[..n].copy_from_slice(&col[n..mx]);
+                dcol[n..mx].copy_from_slice(&self.dqdd[i * n..(i + 1) * n]);
+                dcol[mx..].iter_mut().for_each(|v| *v = 0.0);
+            }
+        }
+        Ok(())
+    }
+
     /// The error that made the right-hand side non-finite, if any (the phase's or the
     /// Jacobian's).
     pub fn take_error(&mut self) -> Option<ModelError> {
@@ -169,32 +273,11 @@ impl System for VariationalPhase<'_> {
         let (ys, phi) = y.split_at(dim);
         let (dys, dphi) = dy.split_at_mut(dim);
         self.inner.rhs(t, ys, dys);
-        if let Err(e) = self.inner.rhs_jacobian(ys, &mut self.a) {
+        if let Err(e) = self.tangent_flow(ys, phi, dphi) {
             self.error = Some(e);
             dphi.iter_mut().for_each(|v| *v = f64::NAN);
-            return;
         }
-        let mx = m - HEEL_OFF_ROWS;
-        let n = mx / 2;
-        let b = match heel_off_inputs(&self.inner, self.heel_off, &ys[..mx]) {
-            Ok((b, _)) => b,
-            Err(e) => {
-                self.error = Some(e);
-                dphi.iter_mut().for_each(|v| *v = f64::NAN);
-                return;
-            }
-        };
-        for (col, dcol) in phi.chunks_exact(m).zip(dphi.chunks_exact_mut(m)) {
-            for (i, d) in dcol.iter_mut().enumerate().take(mx) {
-                let row = &self.a[i * dim..i * dim + mx];
-                *d = row.iter().zip(&col[..mx]).map(|(a, p)| a * p).sum();
-                if i >= n {
-                    let bi = b[i - n];
-                    *d += bi[0] * col[mx] + bi[1] * col[mx + 1];
-                }
-            }
-            dcol[mx..].iter_mut().for_each(|v| *v = 0.0);
-        }
+        debug_assert_eq!(dphi.len(), m * self.k);
     }
 
     fn guards(&self) -> &[Guard] {
