@@ -19,9 +19,8 @@ pub struct FixedPointArgs {
     /// How Newton and the Floquet multipliers get dP/dz: `variational` (the variational
     /// equations with saltation matrices: the simplest walker, `--model compass-gait`, and the
     /// general engine at its foot-strike section with the trailing foot in the air),
-    /// `differences` (central differences, every model), or `auto` (variational where it is
-    /// the cheaper: the simplest walker and the compass gait's reduced model; else
-    /// differences).
+    /// `differences` (central differences, every model), or `auto` (variational wherever it
+    /// exists, else, and where it fails, differences).
     #[arg(long, value_enum, default_value_t = JacobianArg::Auto)]
     jacobian: JacobianArg,
 }
@@ -29,7 +28,7 @@ pub struct FixedPointArgs {
 /// `--jacobian`.
 #[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
 pub enum JacobianArg {
-    /// Variational where it is the cheaper, else central differences.
+    /// Variational where it exists, else central differences.
     Auto,
     /// The variational equations with saltation matrices.
     Variational,

@@ -88,6 +88,9 @@ impl StepMap for Watched<'_> {
     fn dim(&self) -> usize {
         self.inner.dim()
     }
+    fn variational_by_default(&self) -> bool {
+        self.inner.variational_by_default()
+    }
     fn names(&self) -> Vec<String> {
         self.inner.names()
     }

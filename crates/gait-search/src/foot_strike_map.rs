@@ -182,10 +182,11 @@ impl StepMap for WalkerMap {
         }
     }
 
-    /// `false`: in one timing run at `gait5`'s fixed point the variational step took 55 ms and
-    /// the `2 dim` central differences 15 ms (plus 1.9 ms for the step itself), so
-    /// [`crate::JacobianMethod::Auto`] keeps the differences here.
+    /// `true` where [`WalkerMap::variational_linearization`] applies (the trailing foot in
+    /// the air, no heel pad): there its one pass costs about a third of the `2 dim` central
+    /// differences (`cargo bench --bench jacobian -- jacobian_gait5`), and it agrees with
+    /// them to their own noise (`tests/walker_map_variational.rs`). Elsewhere `false`.
     fn variational_by_default(&self) -> bool {
-        false
+        self.trailing() == ContactKind::Air && self.simulator().config().sim.heel_pad.is_none()
     }
 }

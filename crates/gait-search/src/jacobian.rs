@@ -58,7 +58,9 @@ pub const DEFAULT_REL_STEP: f64 = 1e-6;
 pub enum JacobianMethod {
     /// The map's variational equations where it has them and they are the cheaper
     /// ([`StepMap::variational_jacobian`], [`StepMap::variational_by_default`]: the simplest
-    /// walker, the compass gait's reduced map), else central differences (default).
+    /// walker, the compass gait's reduced map, the general engine's section with the trailing
+    /// foot in the air), else central differences, which also take over where that pass
+    /// fails (default).
     #[default]
     Auto,
     /// The variational equations with saltation matrices; an error for a map without them.
@@ -225,11 +227,15 @@ pub(crate) fn linearize<M: StepMap + ?Sized>(
     };
     if variational {
         match map.variational_jacobian(z) {
-            Some(r) => return r.map_err(failed),
+            Some(Ok(l)) => return Ok(l),
+            // Asked for: its failure is the answer. Under `Auto` the differences get their
+            // turn (a chain the variational pass cannot follow, e.g. a segment it cannot
+            // differentiate, is not a failure of the map); they fail in turn if the step does.
+            Some(Err(e)) if opts.method == JacobianMethod::Variational => return Err(failed(e)),
             None if opts.method == JacobianMethod::Variational => {
                 return Err(JacobianError::NoVariational)
             }
-            None => {}
+            Some(Err(_)) | None => {}
         }
     }
     let jacobian = central_differences(map, z, opts.rel_step)?;

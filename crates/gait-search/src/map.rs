@@ -35,9 +35,10 @@ pub trait StepMap: Sync {
     }
 
     /// Whether [`crate::JacobianMethod::Auto`] uses [`StepMap::variational_jacobian`]: `true`
-    /// (the default) where the variational step is cheaper than central differences;
-    /// [`crate::WalkerMap`] says `false` (its variational step costs about three times the
-    /// `2 dim` difference steps, so it is used only when asked for).
+    /// (the default) where the variational step is cheaper than central differences; a map
+    /// whose variational step costs more, or exists only for some of its sections, says so
+    /// ([`crate::WalkerMap`]: `true` on the trailing-air section only). A wrapper of a map
+    /// must forward it.
     fn variational_by_default(&self) -> bool {
         true
     }

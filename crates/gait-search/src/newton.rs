@@ -32,9 +32,10 @@
 //! [`crate::CompassGait`]) gives `dP/dz` from one augmented step instead of `2 dim`
 //! difference steps ([`crate::jacobian`]), exact to the integrator's accuracy;
 //! [`JacobianMethod::Differences`] keeps the differences above for every map. The general
-//! engine's [`crate::WalkerMap`] has them too (the trailing foot in the air), but only on
-//! request ([`JacobianMethod::Variational`]): its variational step costs more than the
-//! differences ([`StepMap::variational_by_default`]).
+//! engine's [`crate::WalkerMap`] has them on the section with the trailing foot in the air
+//! (no heel pad), where its one pass costs about a third of the differences
+//! ([`StepMap::variational_by_default`]); on the other sections, and where that pass fails,
+//! `Auto` falls back to the differences.
 //!
 //! The final Jacobian, at the accepted `z*`, is returned for the Floquet multipliers
 //! ([`crate::floquet()`]).

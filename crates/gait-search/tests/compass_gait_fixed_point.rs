@@ -16,6 +16,10 @@
 //! `|lambda(h1) - lambda(h2)| <= c (h1^2 - h2^2) + R (1/h1 + 1/h2)`, asserted with a factor 2
 //! for the estimates' own error. If the map were not smooth at this scale (a kink from an event
 //! order switch, event-location jitter), the differences would not follow this model.
+//!
+//! The fixed point's own multipliers come from the variational equations (Newton's default
+//! Jacobian for this section); they must lie within that predicted error of the `h2`
+//! differences', and their rank-3 multiplier is zero to far less than the differences' noise.
 
 use gait_search::{
     difference_jacobian, find_fixed_point, floquet, Floquet, NewtonOptions, StepMap, WalkerMap,
@@ -61,8 +65,9 @@ fn compass_gait_has_a_stable_symmetric_fixed_point() {
     let (h0, h1, h2, h3) = (1e-4, 1e-5, 1e-6, 1e-7);
     let [m0, m1, m2, m3] = [h0, h1, h2, h3].map(|h| multipliers(&map, z, h));
     assert_eq!(
-        m2, f,
-        "the fixed point's Jacobian uses the default step 1e-6"
+        fp.jacobian_method,
+        gait_search::JacobianMethod::Variational,
+        "the fixed point's Jacobian is the variational one"
     );
     let c = distance(&m0, &m1) / (h0 * h0 - h1 * h1);
     let r = (distance(&m2, &m3) - c * h2 * h2).max(0.0) / (1.0 / h2 + 1.0 / h3);
@@ -72,6 +77,11 @@ fn compass_gait_has_a_stable_symmetric_fixed_point() {
         "c = {c:e}, R = {r:e}: |lambda(1e-5) - lambda(1e-6)| = {d12:e}, predicted {predicted:e}"
     );
     assert!(d12 <= 2.0 * predicted, "{d12:e} > 2 x {predicted:e}");
-    // The rank-3 multiplier is zero to the noise level of the Jacobian at h2.
-    assert!(smallest <= 2.0 * r / h2 + c * h2 * h2, "{smallest:e}");
+    // The difference multipliers at h2 are the exact ones within their error model.
+    let h2_error = c * h2 * h2 + r / h2;
+    let dv = distance(&m2, &f);
+    println!("|lambda(1e-6) - lambda_variational| = {dv:e}, model {h2_error:e}");
+    assert!(dv <= 2.0 * h2_error, "{dv:e} > 2 x {h2_error:e}");
+    // The rank-3 multiplier is zero to well below the differences' noise level at h2.
+    assert!(smallest <= 0.1 * (r / h2 + c * h2 * h2), "{smallest:e}");
 }

@@ -94,14 +94,16 @@ fn fourth_order(map: &WalkerMap, z: &[f64], h: f64) -> nalgebra::DMatrix<f64> {
     d
 }
 
-/// Through the `StepMap` interface: `--jacobian variational` gives the variational step,
-/// `auto` keeps central differences for the general engine (its variational step is the
-/// dearer), and both agree at gait5's fixed point.
+/// Through the `StepMap` interface: `--jacobian variational` and `auto` give the variational
+/// step on the trailing-air section, `differences` the central differences, and they agree at
+/// gait5's fixed point; on the toe section (no variational pass) `auto` does not ask for it.
 #[test]
 fn walker_map_jacobian_methods() {
+    use contact_phases::ContactKind;
     use gait_search::{JacobianMethod, JacobianOptions};
     let map = WalkerMap::new(WalkerConfig::preset("gait5").unwrap()).unwrap();
     let fp = find_fixed_point(&map, map.start(), &NewtonOptions::default()).unwrap();
+    assert_eq!(fp.jacobian_method, JacobianMethod::Variational);
     let with = |method| JacobianOptions {
         method,
         ..JacobianOptions::default()
@@ -110,11 +112,24 @@ fn walker_map_jacobian_methods() {
         .jacobian(&fp.z, &with(JacobianMethod::Variational))
         .unwrap();
     let a = map.jacobian(&fp.z, &with(JacobianMethod::Auto)).unwrap();
+    let d = map
+        .jacobian(&fp.z, &with(JacobianMethod::Differences))
+        .unwrap();
     assert_eq!(v.method, JacobianMethod::Variational);
-    assert_eq!(a.method, JacobianMethod::Differences);
-    let scale = a.jacobian.iter().fold(1.0f64, |m, x| m.max(x.abs()));
-    let worst = (&v.jacobian - &a.jacobian).amax();
+    assert_eq!(a.method, JacobianMethod::Variational);
+    assert_eq!(a.jacobian, v.jacobian);
+    assert_eq!(d.method, JacobianMethod::Differences);
+    assert_eq!(d.evaluations, 2 * map.dim() + 1);
+    let scale = d.jacobian.iter().fold(1.0f64, |m, x| m.max(x.abs()));
+    let worst = (&v.jacobian - &d.jacobian).amax();
     assert!(worst <= 1e-6 * scale, "{worst:e} of {scale}");
+
+    let toe = WalkerMapOptions {
+        trailing: Some(ContactKind::Toe),
+        ..WalkerMapOptions::default()
+    };
+    let map = WalkerMap::with_options(WalkerConfig::preset("gait5").unwrap(), toe).unwrap();
+    assert!(!map.variational_by_default());
 }
 
 /// The sections it does not differentiate yet, and bad `z`, are typed errors.
