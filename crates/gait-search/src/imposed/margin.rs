@@ -31,9 +31,16 @@
 //! given. Whether a touchdown holds is the sign of that impact's impulse.
 
 //! At each impact: the normal impulse of every unilateral contact of the post-impact set
-//! (and of a knee left on its stop), over `M sqrt(g l)` (`M sqrt(g l) l`), and the velocity
+//! (and of a knee left on its stop), over `M sqrt(g l)` (`M sqrt(g l) l`); the velocity
 //! with which each constraint let go in the impulse leaves (away from the ground, or into
-//! flexion), over `sqrt(g l)`.
+//! flexion), over `sqrt(g l)`; and, since the paper's rule lets a constraint go only if its
+//! impulse pulls in the solve that still holds it, the negative of that impulse, in the
+//! sequence's order of release (the first in the solve with all of them held, the next with
+//! the first let go, ...), over `M sqrt(g l)`. For a single release the last two say the
+//! same: the dropped row's velocity is `-I_r / (A^-1)_rr` (`A = Phi M^-1 Phi^T` of the set
+//! that holds it, `(A^-1)_rr > 0`). For two or more they do not, and neither checks that the
+//! rule would release them in that order (it lets go the most negative first): a positive
+//! margin there is confirmed by the free engine's step.
 //!
 //! The minimum is located on the samples and refined by a parabola through the smallest and
 //! its neighbours.
@@ -92,6 +99,11 @@ pub enum Quantity {
     Separation(Point),
     /// The velocity with which the knee let go in an impulse flexes.
     KneeSeparation,
+    /// The impulse of a contact point let go in an impact, in the solve that still holds it
+    /// (the paper's rule lets it go only if it pulls there).
+    ReleaseImpulse(Point),
+    /// The knee stop's impulse in the solve that still holds it, when an impact lets it go.
+    KneeReleaseImpulse,
 }
 
 impl fmt::Display for Quantity {
@@ -107,6 +119,8 @@ impl fmt::Display for Quantity {
             Quantity::KneeImpulse => write!(f, "knee2 impulse"),
             Quantity::Separation(p) => write!(f, "{} separation", p.name()),
             Quantity::KneeSeparation => write!(f, "knee2 separation"),
+            Quantity::ReleaseImpulse(p) => write!(f, "{} release impulse", p.name()),
+            Quantity::KneeReleaseImpulse => write!(f, "knee2 release impulse"),
         }
     }
 }
@@ -398,6 +412,16 @@ impl ImposedWalker {
                 {
                     if let Some((_, v)) = impulses.iter().find(|(r, _)| *r == RowId::KneeLock) {
                         imp_entry(Quantity::KneeImpulse, -v / (m * ps * l));
+                    }
+                }
+                for &(u, v) in &traced.held {
+                    match u {
+                        Unilateral::Contact(leg, pt) => {
+                            imp_entry(Quantity::ReleaseImpulse(pt.point(leg)), -v / (m * ps))
+                        }
+                        Unilateral::Knee => {
+                            imp_entry(Quantity::KneeReleaseImpulse, -v / (m * ps * l))
+                        }
                     }
                 }
                 for u in released {

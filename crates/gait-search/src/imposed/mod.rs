@@ -223,6 +223,11 @@ struct TracedImpact {
     post: FullState,
     /// The constraints let go in the impulse.
     released: Vec<Unilateral>,
+    /// Each of those with its impulse in the solve that still holds it (the post-impact set
+    /// plus it and the ones let go after it, in the sequence's order), in the paper rule's
+    /// sign (a contact's normal impulse, the knee stop's `-lambda`): the rule lets it go only
+    /// if that is negative.
+    held: Vec<(Unilateral, f64)>,
 }
 
 impl ImposedWalker {
@@ -561,6 +566,36 @@ impl ImposedWalker {
                 // right after it releases.
                 let new_contact = cfg.sim.impulse_rule == ImpulseRule::NewContact;
                 let by_impulse: &[Unilateral] = if new_contact { &[] } else { &released };
+                // For the margins: each constraint let go, in the solve that still holds it.
+                let mut held = Vec::new();
+                if trace.is_some() {
+                    let mut hk = h;
+                    for u in by_impulse {
+                        let rig = rigid.filter(|l| hk.contact[l.index()].on_ground());
+                        let opts = ImpactOptions {
+                            post: PostImpactSet::Imposed,
+                            tol_impulse: 0.0,
+                            arriving,
+                            rigid_ankle: rig,
+                        };
+                        if let Some(out) = resolve_impact(w, hk, &s.q, &s.qd, &opts, &mut ws)? {
+                            let (row, sign) = match *u {
+                                Unilateral::Contact(leg, pt) => (RowId::Normal(pt.point(leg)), 1.0),
+                                Unilateral::Knee => (RowId::KneeLock, -1.0),
+                            };
+                            if let Some((_, v)) = out.impulses.iter().find(|(r, _)| *r == row) {
+                                held.push((*u, sign * v));
+                            }
+                        }
+                        match *u {
+                            Unilateral::Knee => hk.knee = KneeState::Free,
+                            Unilateral::Contact(leg, pt) => {
+                                let toe = w.position(Point::Toe(leg), &s.q).unwrap_or([0.0; 2]);
+                                hk.contact[leg.index()] = release(hk.contact[leg.index()], pt, toe);
+                            }
+                        }
+                    }
+                }
                 for u in by_impulse {
                     match *u {
                         Unilateral::Knee => h.knee = KneeState::Free,
@@ -592,6 +627,7 @@ impl ImposedWalker {
                         impulses: out.impulses.clone(),
                         post: s.clone(),
                         released: by_impulse.to_vec(),
+                        held,
                     });
                 }
                 // Under `heel_strike_knee = "unilateral"` the knee went through the impact on
