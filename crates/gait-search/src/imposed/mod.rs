@@ -456,16 +456,44 @@ impl ImposedWalker {
     ) -> Result<ShotEnd, ImposedError> {
         let simc = self.sim_at(p)?;
         let sim: &Simulator = &simc;
+        let s = self.start_state(sim.walker(), i, x)?;
+        let s = self.flow(
+            sim,
+            i,
+            s,
+            t,
+            p,
+            trace.as_mut().map(|(tr, k)| (&mut **tr, *k)),
+        )?;
+        self.finish(sim, i, s, t, p, start, trace)
+    }
+
+    /// The start of segment `i`'s shot: the state of `x` ([`ImposedWalker::state`]) projected
+    /// onto the segment's constraints.
+    fn start_state(&self, w: &Walker, i: usize, x: &[f64]) -> Result<FullState, ModelError> {
+        let mut ws = Workspace::new();
+        let mut s = self.state(w, i, x)?;
+        Self::project(w, &mut s, &mut ws)?;
+        Ok(s)
+    }
+
+    /// Segment `i`'s flow from `s` for `t` with free torques `p`: the phase system of the
+    /// segment, the ankle switch applied, every other event of the free engine passed through.
+    /// The state at `t` (not projected), its hybrid part with the ankle modes reached.
+    fn flow(
+        &self,
+        sim: &Simulator,
+        i: usize,
+        mut s: FullState,
+        t: f64,
+        p: &[f64],
+        mut trace: Option<(&mut Trace, usize)>,
+    ) -> Result<FullState, ImposedError> {
         let w = sim.walker();
         let n = w.dof();
         let cfg = sim.config();
         let schedule = self.schedule(p);
         let popts = sim.phase_options();
-        let mut ws = Workspace::new();
-        let mut s = self.state(w, i, x)?;
-        Self::project(w, &mut s, &mut ws)?;
-        // The flow: the phase system of the segment, the ankle switch applied, every other
-        // event of the free engine passed through.
         let mut solver = Solver::new(&SolverOptions::from(&cfg.sim))?;
         let hip = hip_torque(w, &schedule, &s.hybrid);
         let mut sys = Flow::new(PhaseSystem::new(w, &s.hybrid, hip, &popts)?);
@@ -515,6 +543,27 @@ impl ImposedWalker {
         }
         s.q.copy_from_slice(&solver.y()[..n]);
         s.qd.copy_from_slice(&solver.y()[n..2 * n]);
+        Ok(s)
+    }
+
+    /// The end of segment `i`'s shot from the state `s` its flow reached at `t`: projected as
+    /// the engine does after every event, the transition's guard, the transition itself.
+    #[allow(clippy::too_many_arguments)]
+    fn finish(
+        &self,
+        sim: &Simulator,
+        i: usize,
+        mut s: FullState,
+        t: f64,
+        p: &[f64],
+        start: bool,
+        mut trace: Option<(&mut Trace, usize)>,
+    ) -> Result<ShotEnd, ImposedError> {
+        let w = sim.walker();
+        let cfg = sim.config();
+        let schedule = self.schedule(p);
+        let popts = sim.phase_options();
+        let mut ws = Workspace::new();
         Self::project(w, &mut s, &mut ws)?;
         if let Some((tr, _)) = trace.as_mut() {
             let mut at = s.clone();
@@ -524,7 +573,8 @@ impl ImposedWalker {
         let lead_x = w.position(Point::Ankle(Leg::Two), &s.q)?[0];
         // The guard of the transition, scaled.
         let transition = &self.spec.transitions[i];
-        let mut sys = sys.sys;
+        let hip = hip_torque(w, &schedule, &s.hybrid);
+        let mut sys = PhaseSystem::new(w, &s.hybrid, hip, &popts)?;
         let guard = transition_guard(w, transition, &s, &mut sys)?;
         // The transition.
         match transition {
