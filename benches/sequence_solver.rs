@@ -1,8 +1,10 @@
 //! Criterion benchmark of the imposed-sequence solver (issue 12, item 8): one multiple-shooting
 //! solve of the `gait5` preset's own sequence (as the free engine prints it at its fixed point,
 //! heel-rock phases included), from the free step's guess perturbed by 1e-3 in every unknown
-//! (durations by a factor 1 + 1e-3). The Newton iterations and segment shots of a solve are
-//! printed once; the same perturbed guess is solved in every timed iteration.
+//! (durations by a factor 1 + 1e-3), with each segment's Jacobian columns from the
+//! variational equations (`ShootingOptions::sensitivities`, the default) and from central
+//! differences of shots. The Newton iterations and segment shots of a solve are printed once;
+//! the same perturbed guess is solved in every timed iteration.
 //!
 //! `cargo bench --bench sequence_solver -- --warm-up-time 1 --measurement-time 10`
 
@@ -36,20 +38,29 @@ fn bench_gait5(c: &mut Criterion) {
     for t in &mut guess.t {
         *t *= 1.0 + 1e-3;
     }
-    let opts = ShootingOptions::default();
-    let sol = solve_imposed(&mut model, &guess, &opts).expect("valid input");
-    eprintln!(
-        "gait5 `{text}`: {} segments, {} unknowns, {:?} in {} iterations, {} shots, residual {:e}",
-        sol.orbit.x.len(),
-        sol.orbit.x.iter().map(|x| x.len() + 1).sum::<usize>(),
-        sol.stop,
-        sol.iterations,
-        sol.shots,
-        sol.residual
-    );
-    c.bench_function("sequence_solve_gait5_perturbed_1e-3", |b| {
-        b.iter(|| solve_imposed(&mut model, black_box(&guess), &opts).expect("valid input"))
-    });
+    for (name, sensitivities) in [("sensitivities", true), ("differences", false)] {
+        let opts = ShootingOptions {
+            sensitivities,
+            ..ShootingOptions::default()
+        };
+        let sol = solve_imposed(&mut model, &guess, &opts).expect("valid input");
+        eprintln!(
+            "gait5 `{text}` ({name}): {} segments, {} unknowns, {:?} in {} iterations, {} shots, \
+             residual {:e}",
+            sol.orbit.x.len(),
+            sol.orbit.x.iter().map(|x| x.len() + 1).sum::<usize>(),
+            sol.stop,
+            sol.iterations,
+            sol.shots,
+            sol.residual
+        );
+        c.bench_function(
+            &format!("sequence_solve_gait5_perturbed_1e-3_{name}"),
+            |b| {
+                b.iter(|| solve_imposed(&mut model, black_box(&guess), &opts).expect("valid input"))
+            },
+        );
+    }
 }
 
 criterion_group! {

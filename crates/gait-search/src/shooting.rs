@@ -22,10 +22,15 @@
 //! Newton's method solves `F(u) = 0`: a damped Newton step when the system is square,
 //! Gauss-Newton with the minimum-norm step when there are more unknowns than equations (the
 //! step `-J^T (J J^T)^-1 F`), and the least-squares step `-(J^T J)^-1 J^T F` when there are
-//! fewer. The Jacobian is by central differences, one segment at a time: the columns of
-//! `(x_i, t_i)` touch only segment `i`'s rows, so a Jacobian costs `2 (n_i + 1)` shots of each
-//! segment plus `2 |p|` shots of the whole cycle (a duration's step is kept under half the
-//! duration, so that a short segment stays a segment). The dense solves use `faer` (faster than
+//! fewer. The Jacobian is built one segment at a time: the columns of `(x_i, t_i)` touch only
+//! segment `i`'s rows. A model with its own sensitivities ([`Segments::shoot_jacobian`]: the
+//! imposed walker's variational equations, `crate::imposed`) gives them in one pass per
+//! segment ([`ShootingOptions::sensitivities`], the default); otherwise they are central
+//! differences, `2 (n_i + 1)` shots of each segment (a duration's step is kept under half the
+//! duration, so that a short segment stays a segment). The free parameters' columns are
+//! differences, `2 |p|` shots of the whole cycle. For the gait5 preset's sequence (7 segments,
+//! 147 unknowns) the sensitivities take a solve from 910 shots to 49
+//! (`cargo bench --bench sequence_solver`). The dense solves use `faer` (faster than
 //! nalgebra from about 70 unknowns up: `cargo bench --bench linear_algebra`).
 //!
 //! Coordinates need not be minimal: a transition that projects onto a constraint manifold
@@ -63,6 +68,22 @@ pub trait Segments {
         p: &[f64],
         next: &mut [f64],
     ) -> Result<f64, Self::Error>;
+
+    /// Segment `i`'s derivatives from the model's own sensitivities: into `jac` (row-major,
+    /// `(dim(i + 1) + 1) x (dim(i) + 1)`: the rows of the next start `next` then of the guard,
+    /// the columns of `x` then of `t`), the derivatives of what [`Segments::shoot`] returns.
+    /// `None` (the default): the solver takes central differences of shots.
+    fn shoot_jacobian(
+        &self,
+        i: usize,
+        x: &[f64],
+        t: f64,
+        p: &[f64],
+        jac: &mut [f64],
+    ) -> Option<Result<(), Self::Error>> {
+        let _ = (i, x, t, p, jac);
+        None
+    }
 
     /// The number of extra equations (targets, phase conditions).
     fn extra(&self) -> usize {
@@ -128,6 +149,10 @@ pub struct ShootingOptions {
     pub fd_step: f64,
     /// The smallest damping factor tried before giving up on a direction.
     pub min_damping: f64,
+    /// Take each segment's columns from the model's own sensitivities where it has them
+    /// ([`Segments::shoot_jacobian`]; default), else, and where they fail, central
+    /// differences of shots. `false`: differences for every column.
+    pub sensitivities: bool,
 }
 
 impl Default for ShootingOptions {
@@ -137,6 +162,7 @@ impl Default for ShootingOptions {
             max_iterations: 40,
             fd_step: 1e-6,
             min_damping: 1.0 / 1024.0,
+            sensitivities: true,
         }
     }
 }
@@ -221,6 +247,8 @@ struct Problem<'m, M: Segments> {
     dims: Vec<usize>,
     rows: usize,
     shots: usize,
+    /// [`ShootingOptions::sensitivities`].
+    sensitivities: bool,
 }
 
 impl<M: Segments> Problem<'_, M> {
@@ -319,9 +347,58 @@ impl<M: Segments> Problem<'_, M> {
         for i in 0..s {
             // x_i and t_i enter segment i's shot, and x_i the continuity rows of segment
             // i - 1 as -I.
-            for _ in 0..=self.dims[i] {
-                column(self, col, Some(i), &mut jac)?;
-                col += 1;
+            let ni = self.dims[i];
+            let r = self.row(i);
+            let nr = self.dims[(i + 1) % s] + 1;
+            let mut own = vec![0.0; nr * (ni + 1)];
+            let from_model = self.sensitivities
+                && matches!(
+                    self.model
+                        .shoot_jacobian(i, &orbit.x[i], orbit.t[i], &orbit.p, &mut own),
+                    Some(Ok(()))
+                );
+            if from_model {
+                // One pass of the model's sensitivities, counted as one shot.
+                self.shots += 1;
+                for a in 0..nr {
+                    for b in 0..=ni {
+                        jac[(r + a, col + b)] = own[a * (ni + 1) + b];
+                    }
+                }
+                // With one segment its continuity rows are `next(x) - x`: the `-I` that the
+                // differences of the residual hold (with more, it is added below).
+                if s == 1 {
+                    for k in 0..ni {
+                        jac[(r + k, col + k)] -= 1.0;
+                    }
+                }
+                // The extra equations' columns, by differences of them alone.
+                if e > 0 {
+                    let mut at = orbit.clone();
+                    let (mut ep, mut em) = (vec![0.0; e], vec![0.0; e]);
+                    for b in 0..=ni {
+                        let c = col + b;
+                        let mut h = fd * u0[c].abs().max(1.0);
+                        if is_duration[c] {
+                            h = h.min(0.5 * u0[c]);
+                        }
+                        for (sign, buf) in [(1.0, &mut ep), (-1.0, &mut em)] {
+                            let mut u = u0.clone();
+                            u[c] += sign * h;
+                            at.unpack(&u);
+                            self.model.extra_residuals(&at, buf)?;
+                        }
+                        for k in 0..e {
+                            jac[(self.rows - e + k, c)] = (ep[k] - em[k]) / (2.0 * h);
+                        }
+                    }
+                }
+                col += ni + 1;
+            } else {
+                for _ in 0..=ni {
+                    column(self, col, Some(i), &mut jac)?;
+                    col += 1;
+                }
             }
             // (With one segment, the shot's own rows already hold it.)
             if s > 1 {
@@ -377,6 +454,7 @@ pub fn residuals<M: Segments>(model: &M, orbit: &Orbit) -> Result<Vec<f64>, M::E
         dims,
         rows,
         shots: 0,
+        sensitivities: false,
     };
     let mut f = vec![0.0; rows];
     pb.residual(orbit, &mut f)?;
@@ -439,6 +517,7 @@ pub fn solve<M: Segments>(
         dims,
         rows,
         shots: 0,
+        sensitivities: opts.sensitivities,
     };
     let mut orbit = guess.clone();
     let mut f = vec![0.0; rows];

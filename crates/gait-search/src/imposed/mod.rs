@@ -65,6 +65,10 @@ pub enum ImposedError {
         /// What differed.
         reason: &'static str,
     },
+    /// A saltation matrix or guard gradient of the sensitivities (a graze of the ankle
+    /// switch, ...).
+    #[error(transparent)]
+    Sensitivity(#[from] contact_phases::reset_jacobian::ResetJacobianError),
     /// The guided flow ([`ImposedWalker::guided`]) could not follow segment `segment`.
     #[error("guided flow, segment {segment} ({label}): {reason}")]
     Guided {
@@ -129,6 +133,7 @@ impl std::str::FromStr for Target {
 mod best;
 mod continuation;
 mod guess;
+mod linearized;
 mod margin;
 mod survey;
 pub use best::{best_margin, BestMargin, BestMarginError, BestMarginOptions};
@@ -822,6 +827,25 @@ impl Segments for ImposedWalker {
         let end = self.shot(i, x, t, p, true, None)?;
         self.coords(&end.next, next);
         Ok(end.guard)
+    }
+
+    /// The flow's part by the variational equations ([`linearized`]).
+    fn shoot_jacobian(
+        &self,
+        i: usize,
+        x: &[f64],
+        t: f64,
+        p: &[f64],
+        jac: &mut [f64],
+    ) -> Option<Result<(), ImposedError>> {
+        Some(self.shot_jacobian(i, x, t, p).map(|j| {
+            let (r, c) = j.shape();
+            for a in 0..r.min(jac.len() / c.max(1)) {
+                for b in 0..c {
+                    jac[a * c + b] = j[(a, b)];
+                }
+            }
+        }))
     }
 }
 
