@@ -13,7 +13,8 @@
 //!
 //! So `d shot / dx = E_y Phi(t) + E_x` and `d shot / dt = E_y f(y(t))`, with `Phi = d xi /
 //! dx` carried along the flow by the variational equations of each phase
-//! ([`VariationalPhase`]: Jacobian-vector products of the KKT solve), the saltation matrix
+//! ([`VariationalPhase`]: Jacobian-vector products of the KKT solve, with the shot's own
+//! guards, [`Flow`]), the saltation matrix
 //! `S = I + (f+ - f-) g_x / (g_x f-)` at each ankle switch (the reset is the identity; the
 //! vector field changes with the mode). `S` and `E` are algebraic and cheap (projections, one
 //! impact solve, no integration): their Jacobians `dS/dx`, `E_y`, `E_x` are central
@@ -28,72 +29,17 @@ use contact_phases::phase_system::{hip_torque, WORK_INTEGRALS};
 use contact_phases::reset_jacobian::{guard_gradient, phase_velocity, saltation};
 use contact_phases::variational::{variational_solver, VariationalPhase, HEEL_OFF_ROWS};
 use contact_phases::{AnkleMode, FullState, GuardKind, PhaseSystem, Simulator};
-use integrators::{Advance, Guard, SolverOptions, Stepper, System};
+use integrators::{Advance, SolverOptions, Stepper};
 use nalgebra::DMatrix;
 
 use biped_model::Walker;
 
-use super::{ImposedError, ImposedWalker};
+use super::{Flow, ImposedError, ImposedWalker};
 use crate::shooting::Segments;
 
 /// Relative step of the differences of the algebraic parts `S` and `E`: `h = FD_STEP max(1,
 /// |v|)`.
 pub const FD_STEP: f64 = 1e-6;
-
-/// A [`VariationalPhase`] with only the ankle-switch guards, as the shot's own flow.
-struct VarFlow<'a> {
-    vp: VariationalPhase<'a>,
-    keep: Vec<usize>,
-    guards: Vec<Guard>,
-    buf: Vec<f64>,
-}
-
-impl<'a> VarFlow<'a> {
-    fn new(vp: VariationalPhase<'a>) -> Self {
-        let keep: Vec<usize> = vp
-            .phase()
-            .guard_kinds()
-            .iter()
-            .enumerate()
-            .filter(|(_, k)| matches!(k, GuardKind::AnkleSwitch { .. }))
-            .map(|(i, _)| i)
-            .collect();
-        let all = System::guards(&vp);
-        let guards = keep.iter().map(|&i| all[i]).collect();
-        let buf = vec![0.0; all.len()];
-        VarFlow {
-            vp,
-            keep,
-            guards,
-            buf,
-        }
-    }
-
-    fn kind(&self, k: usize) -> GuardKind {
-        self.vp.phase().guard_kinds()[self.keep[k]]
-    }
-}
-
-impl System for VarFlow<'_> {
-    fn dim(&self) -> usize {
-        self.vp.dim()
-    }
-    fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) {
-        self.vp.rhs(t, y, dy);
-    }
-    fn guards(&self) -> &[Guard] {
-        &self.guards
-    }
-    fn eval_guards(&mut self, t: f64, y: &[f64], g: &mut [f64]) {
-        self.vp.eval_sampled_guards(t, y, &mut self.buf);
-        for (gk, &i) in g.iter_mut().zip(&self.keep) {
-            *gk = self.buf[i];
-        }
-    }
-    fn eval_sampled_guards(&mut self, t: f64, y: &[f64], g: &mut [f64]) {
-        self.eval_guards(t, y, g);
-    }
-}
 
 /// The heel-off constants `c_l = tau_off + K_a delta_off` of the ankles in their heel-off mode
 /// (0 otherwise).
@@ -230,12 +176,12 @@ impl ImposedWalker {
         // Each pass integrates one mode of the ankles, to `t` or to the next switch.
         for _ in 0..8 {
             let sys = PhaseSystem::new(w, &s.hybrid, hip, &popts)?;
-            let mut vf = VarFlow::new(VariationalPhase::new(sys, k));
-            if vf.vp.phase_dim() != dim {
+            let mut vf = Flow::new(VariationalPhase::new(sys, k));
+            if vf.sys.phase_dim() != dim {
                 return Err(biped_model::ModelError::DimensionMismatch {
                     what: "imposed segment's phase state",
                     expected: dim,
-                    got: vf.vp.phase_dim(),
+                    got: vf.sys.phase_dim(),
                 }
                 .into());
             }
@@ -243,9 +189,10 @@ impl ImposedWalker {
             y[..n].copy_from_slice(&s.q);
             y[n..2 * n].copy_from_slice(&s.qd);
             y[dim..].copy_from_slice(phi.as_slice());
-            let integ = |e: integrators::Error, vf: &mut VarFlow<'_>| -> ImposedError {
-                vf.vp.take_error().map_or(e.into(), Into::into)
-            };
+            let integ =
+                |e: integrators::Error, vf: &mut Flow<VariationalPhase<'_>>| -> ImposedError {
+                    vf.sys.take_error().map_or(e.into(), Into::into)
+                };
             if let Err(e) = solver.reset(&mut vf, now, &y) {
                 return Err(integ(e, &mut vf));
             }
@@ -260,7 +207,7 @@ impl ImposedWalker {
             let xm: Vec<f64> = ye[..2 * n].to_vec();
             match adv {
                 Advance::StopTime => {
-                    let f = with_zeros(phase_velocity(vf.vp.phase_mut(), &xm)?);
+                    let f = with_zeros(phase_velocity(vf.sys.phase_mut(), &xm)?);
                     return Ok((s, phi, f));
                 }
                 Advance::Interrupted => return Err(ImposedError::Interrupted { segment: i }),
@@ -270,8 +217,8 @@ impl ImposedWalker {
                     let GuardKind::AnkleSwitch { leg } = kind else {
                         continue;
                     };
-                    let g = with_zeros(guard_gradient(vf.vp.phase(), kind, &xm)?);
-                    let fm = with_zeros(phase_velocity(vf.vp.phase_mut(), &xm)?);
+                    let g = with_zeros(guard_gradient(vf.sys.phase(), kind, &xm)?);
+                    let fm = with_zeros(phase_velocity(vf.sys.phase_mut(), &xm)?);
                     s.hybrid.ankle[leg.index()] = AnkleMode::Stiff;
                     let mut next = PhaseSystem::new(w, &s.hybrid, hip, &popts)?;
                     let fp = with_zeros(phase_velocity(&mut next, &xm)?);

@@ -144,18 +144,36 @@ pub use continuation::{
 pub use margin::{MarginEntry, MarginOptions, Margins, Quantity};
 pub use survey::{free_step_start, survey, Survey, SurveyOptions};
 
-/// A segment's phase system with only the guards a shot acts on (the ankle's switch to mode
-/// 2): the free engine's other events would restart the integrator at points that move with
-/// the unknowns, and make the residual jump by the event location's tolerance.
-struct Flow<'a> {
-    sys: PhaseSystem<'a>,
+/// A segment's phase system (or its variational extension, [`linearized`]) with only the
+/// guards a shot acts on (the ankle's switch to mode 2): the free engine's other events would
+/// restart the integrator at points that move with the unknowns, and make the residual jump by
+/// the event location's tolerance.
+struct Flow<S> {
+    sys: S,
     keep: Vec<usize>,
     guards: Vec<integrators::Guard>,
     buf: Vec<f64>,
 }
 
-impl<'a> Flow<'a> {
-    fn new(sys: PhaseSystem<'a>) -> Self {
+/// What [`Flow`] needs of its system: the kinds of its guards.
+trait GuardKinds: integrators::System {
+    fn guard_kinds(&self) -> &[GuardKind];
+}
+
+impl GuardKinds for PhaseSystem<'_> {
+    fn guard_kinds(&self) -> &[GuardKind] {
+        PhaseSystem::guard_kinds(self)
+    }
+}
+
+impl GuardKinds for contact_phases::variational::VariationalPhase<'_> {
+    fn guard_kinds(&self) -> &[GuardKind] {
+        self.phase().guard_kinds()
+    }
+}
+
+impl<S: GuardKinds> Flow<S> {
+    fn new(sys: S) -> Self {
         let keep: Vec<usize> = sys
             .guard_kinds()
             .iter()
@@ -180,7 +198,7 @@ impl<'a> Flow<'a> {
     }
 }
 
-impl integrators::System for Flow<'_> {
+impl<S: GuardKinds> integrators::System for Flow<S> {
     fn dim(&self) -> usize {
         self.sys.dim()
     }
