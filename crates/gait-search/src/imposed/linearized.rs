@@ -14,16 +14,17 @@
 //! So `d shot / dx = E_y Phi(t) + E_x` and `d shot / dt = E_y f(y(t))`, with `Phi = d xi /
 //! dx` carried along the flow by the variational equations of each phase
 //! ([`VariationalPhase`]: Jacobian-vector products of the KKT solve, with the shot's own
-//! guards, [`Flow`]), the saltation matrix
-//! `S = I + (f+ - f-) g_x / (g_x f-)` at each ankle switch (the reset is the identity; the
-//! vector field changes with the mode). `S` and `E` are algebraic and cheap (projections, one
+//! guards, [`Flow`]), and the saltation matrix `I + (f+ - f-) g_x / (g_x f-)` at each ankle
+//! switch (the reset is the identity; the vector field changes with the mode). `S` and `E`
+//! are algebraic and cheap (projections, one
 //! impact solve, no integration): their Jacobians `dS/dx`, `E_y`, `E_x` are central
 //! differences of step [`FD_STEP`]. `E` depends on the positions and the heel-off memory of
 //! `x` only (the anchors and the ankle law), not on its velocities: those columns of `E_x` are
 //! zero.
 //!
-//! Cost: one variational flow with `dim(x)` columns and `2 (2n + n + 4)` evaluations of `E`
-//! and `2 dim(x)` of `S`, against `2 (dim(x) + 1)` shots for differences of whole shots.
+//! Cost: one variational flow with `dim(x)` columns, `2 (2n + n + 4)` evaluations of `E`
+//! (flat feet; `2 (2n + n)` without) and `2 dim(x)` of `S`, against `2 (dim(x) + 1)` shots
+//! for differences of whole shots.
 
 use contact_phases::phase_system::{hip_torque, WORK_INTEGRALS};
 use contact_phases::reset_jacobian::{guard_gradient, phase_velocity, saltation};
