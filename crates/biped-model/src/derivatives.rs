@@ -728,6 +728,10 @@ impl Walker {
         let c = *self.coords();
         let g = self.gravity_vector();
         let (a2, b2) = (2.0 * stab.alpha, stab.beta * stab.beta);
+        // The state part of dR, the same for every tangent, as one matrix `G` (`n x 2n`:
+        // `dR = G (dq, dqdot) + ...`, the `qdot` columns from `MAX_DOF` on), assembled from
+        // the sparse columns and applied to each tangent below.
+        let mut gm = [[0.0; 2 * MAX_DOF]; MAX_DOF];
         // The point masses: sum_p T_p^T m_p (a_p - g). With `u_j = -rho_j q''_j - s_j
         // qdot_j^2`, `v_j = -2 rho_j qdot_j`: `dR_j -= m rho_j.(a_p - g) dq_j`, `dR_i += m t_i .
         // sum_j (u_j dq_j + v_j dqdot_j)`.
@@ -739,33 +743,33 @@ impl Walker {
                 ta[1] += kin.t[j][1] * qdd[j];
             }
             let acc = [kin.conv[0] + ta[0] - g[0], kin.conv[1] + ta[1] - g[1]];
-            let mut racc = [0.0; MAX_DOF];
             let mut u = [[0.0; 2]; MAX_DOF];
             let mut v = [[0.0; 2]; MAX_DOF];
             for &j in kin.angles() {
-                racc[j] = pm.mass * dot(kin.rho[j], acc);
+                gm[j][j] -= pm.mass * dot(kin.rho[j], acc);
                 for comp in 0..2 {
                     u[j][comp] = -kin.rho[j][comp] * qdd[j] - kin.s[j][comp] * qd[j] * qd[j];
                     v[j][comp] = -2.0 * kin.rho[j][comp] * qd[j];
                 }
             }
-            for (t, r) in tangents.iter().zip(ra.iter_mut()).take(k) {
-                let mut uu = [0.0; 2];
+            for &i in kin.cols() {
+                let mt = [pm.mass * kin.t[i][0], pm.mass * kin.t[i][1]];
+                let row = &mut gm[i];
                 for &j in kin.angles() {
-                    for comp in 0..2 {
-                        uu[comp] += u[j][comp] * t.dq[j] + v[j][comp] * t.dqd[j];
-                    }
-                    r[j] -= racc[j] * t.dq[j];
-                }
-                for &i in kin.cols() {
-                    r[i] += pm.mass * dot(kin.t[i], uu);
+                    row[j] += dot(mt, u[j]);
+                    row[MAX_DOF + j] += dot(mt, v[j]);
                 }
             }
         }
-        // The constraint rows: -Phi^T F_f and C.
+        // The constraint rows: -Phi^T F_f (into `G`) and C. A joint row's `dC` is
+        // `beta^2 Phi dq + 2 alpha Phi dqdot`: nothing without Baumgarte terms.
+        let baumgarte = a2 != 0.0 || b2 != 0.0;
         for group in row_groups(set) {
             match group {
                 RowGroup::Joint(row) => {
+                    if !baumgarte {
+                        continue;
+                    }
                     let row = row.min(MAX_ROWS - 1);
                     let phi = ws.phi_row(row);
                     for (t, r) in tangents.iter().zip(rb.iter_mut()).take(k) {
@@ -779,12 +783,11 @@ impl Walker {
                 RowGroup::Point(p, rows) => {
                     kin.fill(self, p, &pose, qd)?;
                     let f = point_force(rows, &lambda[..m]);
-                    let mut rf = [0.0; MAX_DOF];
                     // dC/dq_j and dC/dqdot_j of each constrained component.
                     let mut cq = [[0.0; MAX_DOF]; 2];
                     let mut cqd = [[0.0; MAX_DOF]; 2];
                     for &j in kin.cols() {
-                        rf[j] = dot(kin.rho[j], f);
+                        gm[j][j] += dot(kin.rho[j], f);
                         for comp in 0..2 {
                             cq[comp][j] = -kin.rho[j][comp] * qdd[j]
                                 - kin.s[j][comp] * qd[j] * qd[j]
@@ -794,9 +797,6 @@ impl Walker {
                         }
                     }
                     for (i, t) in tangents.iter().enumerate().take(k) {
-                        for &j in kin.angles() {
-                            ra[i][j] += rf[j] * t.dq[j];
-                        }
                         for (comp, row) in rows.iter().enumerate() {
                             let Some(row) = *row else { continue };
                             let mut v = 0.0;
@@ -830,6 +830,21 @@ impl Walker {
         // Q: its change `dtau` subtracts that from dR.
         let ca = self.params().ankle.damping;
         for (t, r) in tangents.iter().zip(ra.iter_mut()).take(k) {
+            // `(dq, dqdot)` packed at the fixed layout of `G`'s rows (zeros beyond `n`), so
+            // the products run over whole fixed-size rows.
+            const _: () = assert!((2 * MAX_DOF) % 4 == 0, "rows are taken 4 at a time");
+            let mut x = [0.0; 2 * MAX_DOF];
+            x[..n].copy_from_slice(&t.dq[..n]);
+            x[MAX_DOF..MAX_DOF + n].copy_from_slice(&t.dqd[..n]);
+            for (ri, row) in r.iter_mut().zip(&gm).take(n) {
+                let mut acc = [0.0; 4];
+                for (rc, xc) in row.chunks_exact(4).zip(x.chunks_exact(4)) {
+                    for l in 0..4 {
+                        acc[l] += rc[l] * xc[l];
+                    }
+                }
+                *ri += (acc[0] + acc[1]) + (acc[2] + acc[3]);
+            }
             let mut torque = |on: usize, reaction: usize, dtau: f64| {
                 r[on] -= dtau;
                 r[reaction] += dtau;
