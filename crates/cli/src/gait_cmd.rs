@@ -14,7 +14,8 @@ use contact_phases::section::section_names;
 use contact_phases::sequence::SequenceSpec;
 use contact_phases::{section_from_state, ContactKind, PaperLabel, Simulator, WalkerConfig};
 use gait_search::imposed::{
-    best_margin, solve_imposed, BestMarginOptions, ImposedWalker, MarginOptions, Target,
+    best_margin, march_targets, solve_imposed, BestMarginOptions, ImposedWalker, MarginOptions,
+    Target, TargetMarch, TargetMarchEnd, TargetMarchOptions,
 };
 use gait_search::shooting::{Orbit, ShootingOptions};
 use gait_search::{find_fixed_point, NewtonOptions, WalkerMap, WalkerMapOptions};
@@ -41,6 +42,9 @@ pub struct GaitArgs {
     #[arg(long, value_delimiter = ',')]
     free: Vec<String>,
     /// Targets, `NAME=VALUE` with NAME `velocity` (l/s), `step_length` (l) or `step_time` (s).
+    /// They are reached from the orbit at the configuration's own values by a homotopy in
+    /// the targets; with `--maximize-margin` the first `--free` parameter per target (hip
+    /// torques first) is the solve's and the others are searched.
     #[arg(long)]
     target: Vec<String>,
     /// Search the free torques (default: those of the sequence's labels, within
@@ -123,6 +127,56 @@ fn targets(items: &[String]) -> Result<Vec<(Target, f64)>, UserError> {
         out.push((t, v));
     }
     Ok(out)
+}
+
+/// The name `--target` takes.
+fn target_name(t: Target) -> &'static str {
+    match t {
+        Target::Velocity => "velocity",
+        Target::StepLength => "step_length",
+        Target::StepTime => "step_time",
+    }
+}
+
+/// An orbit solve, and the march to the targets if there are any.
+struct Solved {
+    sol: gait_search::shooting::Shooting<gait_search::imposed::ImposedError>,
+    march: Option<TargetMarch>,
+}
+
+/// Solve the orbit from `guess`. With targets, the orbit at the guess's own parameters comes
+/// first and the targets are reached from its values by [`march_targets`]; where that orbit
+/// does not solve, the targets are imposed at once.
+fn solve_orbit(
+    model: &mut ImposedWalker,
+    guess: &Orbit,
+    targets: &[(Target, f64)],
+    shooting: &ShootingOptions,
+) -> Result<Solved, UserError> {
+    model.set_targets(vec![]);
+    if targets.is_empty() {
+        let sol = solve_imposed(model, guess, shooting).map_err(user)?;
+        return Ok(Solved { sol, march: None });
+    }
+    model.pin(Some(guess.p.clone()));
+    let base = solve_imposed(model, guess, shooting).map_err(user)?;
+    model.pin(None);
+    if !base.converged() {
+        model.set_targets(targets.to_vec());
+        let sol = solve_imposed(model, guess, shooting).map_err(user)?;
+        return Ok(Solved { sol, march: None });
+    }
+    let opts = TargetMarchOptions {
+        shooting: *shooting,
+        ..TargetMarchOptions::default()
+    };
+    let march = march_targets(model, &base.orbit, targets, &opts).map_err(user)?;
+    // The record of the last solve: from the march's orbit, already a solution.
+    let sol = solve_imposed(model, &march.orbit, shooting).map_err(user)?;
+    Ok(Solved {
+        sol,
+        march: Some(march),
+    })
 }
 
 /// A first guess: the free engine's step from the configuration's start, or from its fixed
@@ -239,29 +293,65 @@ pub fn gait(args: &GaitArgs) -> Result<(String, bool), UserError> {
     for (p, (_, lo, hi)) in guess.p.iter_mut().zip(&free) {
         *p = p.clamp(*lo, *hi);
     }
-    model.set_targets(targets.clone());
     let shooting = ShootingOptions::default();
-    let sol = solve_imposed(&mut model, &guess, &shooting).map_err(user)?;
-    if !sol.converged() {
+    let solved = solve_orbit(&mut model, &guess, &targets, &shooting)?;
+    let sol = solved.sol;
+    let fail = |reason: String, text: String| -> (String, bool) {
         if args.json {
-            let v = json!({"converged": false, "sequence": args.sequence, "reason": format!("{:?}", sol.stop), "residual": sol.residual});
-            return Ok((format!("{v}\n"), false));
+            let v = json!({"converged": false, "sequence": args.sequence, "reason": reason, "residual": sol.residual});
+            (format!("{v}\n"), false)
+        } else {
+            (format!("{report}no orbit: {text}\n"), false)
         }
-        wln!(
-            report,
-            "no orbit: {:?} after {} iterations (residual {:.2e})",
-            sol.stop,
-            sol.iterations,
-            sol.residual
+    };
+    if !sol.converged() {
+        let text = format!(
+            "{:?} after {} iterations (residual {:.2e})",
+            sol.stop, sol.iterations, sol.residual
         );
-        return Ok((report, false));
+        return Ok(fail(format!("{:?}", sol.stop), text));
+    }
+    if let Some(m) = solved
+        .march
+        .as_ref()
+        .filter(|m| m.end != TargetMarchEnd::Reached)
+    {
+        let got: Vec<String> = m
+            .targets
+            .iter()
+            .map(|(t, v)| format!("{} = {v:.6}", target_name(*t)))
+            .collect();
+        let why = match &m.end {
+            TargetMarchEnd::Stuck(w) => format!("stuck ({w})"),
+            _ => "out of solves".to_string(),
+        };
+        let reason = format!(
+            "targets not reached: {:.3} of the way from the orbit's own values, {}, {why} after {} solves",
+            m.reached,
+            got.join(", "),
+            m.solves
+        );
+        return Ok(fail(reason.clone(), reason));
+    }
+    // A free parameter the target solve took out of its bounds: not the orbit asked for.
+    let outside: Vec<String> = free
+        .iter()
+        .zip(&sol.orbit.p)
+        .filter(|((_, lo, hi), v)| !(*lo..=*hi).contains(*v))
+        .map(|((p, lo, hi), v)| format!("{p} = {v:.6} outside {lo}:{hi}"))
+        .collect();
+    if !outside.is_empty() {
+        let reason = format!("the orbit with the targets needs {}", outside.join(", "));
+        return Ok(fail(reason.clone(), reason));
     }
     let mopts = MarginOptions::default();
-    let (orbit, margins) = if args.maximize_margin && !free.is_empty() {
-        model.set_targets(vec![]);
+    let (orbit, margins) = if args.maximize_margin && free.len() > targets.len() {
+        // With targets the first free parameter per target is the solve's, the others the
+        // search's.
         let opts = BestMarginOptions {
             bounds: free.iter().map(|f| (f.1, f.2)).collect(),
             budget: args.budget,
+            solved: (0..targets.len()).collect(),
             ..BestMarginOptions::default_for(free.len(), mass)
         };
         let best = best_margin(&mut model, &sol.orbit, &opts).map_err(user)?;
@@ -337,6 +427,13 @@ pub fn gait(args: &GaitArgs) -> Result<(String, bool), UserError> {
         return Ok((format!("{v}\n"), true));
     }
     wln!(report, "sequence   {}", model.spec().text());
+    if let Some(m) = &solved.march {
+        wln!(
+            report,
+            "targets    reached from the orbit's own values in {} solves",
+            m.solves
+        );
+    }
     wln!(
         report,
         "orbit      solved in {} Newton iterations ({} segment shots, residual {:.2e})",

@@ -114,6 +114,90 @@ fn the_compass_gait_by_its_sequence_and_out_writes_a_runnable_configuration() {
 }
 
 #[test]
+fn a_target_keeps_the_free_bounds_and_the_margin_search_keeps_the_target() {
+    const SEQ: &str = "*[Point,Air,none] *touchdown(foot2)";
+    let v = json(&[
+        "gait",
+        "--preset",
+        "compass-gait",
+        "--sequence",
+        SEQ,
+        "--json",
+    ]);
+    let target = 1.1 * v["velocity"].as_f64().unwrap();
+    let t = format!("velocity={target}");
+    // 10% faster needs a hip torque of some tenths of a N m: with the torque held within
+    // +/-0.01 N m the orbit found is refused, naming the torque.
+    let (code, out, err) = biped(&[
+        "gait",
+        "--preset",
+        "compass-gait",
+        "--sequence",
+        SEQ,
+        "--free",
+        "hip_torque.b=-0.01:0.01",
+        "--target",
+        &t,
+        "--json",
+    ]);
+    assert_eq!(code, 1, "{out} {err}");
+    let w: Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(w["converged"], false);
+    let reason = w["reason"].as_str().unwrap();
+    assert!(
+        reason.contains("hip_torque.b") && reason.contains("outside -0.01:0.01"),
+        "{reason}"
+    );
+    // The torque solved for the target, the slope searched for the margin: the velocity
+    // stays, the margin is no worse than the target solve's alone.
+    let free = "hip_torque.b=-1:1,walker.slope=0.03:0.09";
+    let plain = json(&[
+        "gait",
+        "--preset",
+        "compass-gait",
+        "--sequence",
+        SEQ,
+        "--free",
+        free,
+        "--target",
+        &t,
+        "--json",
+    ]);
+    let best = json(&[
+        "gait",
+        "--preset",
+        "compass-gait",
+        "--sequence",
+        SEQ,
+        "--free",
+        free,
+        "--target",
+        &t,
+        "--maximize-margin",
+        "--budget",
+        "4",
+        "--json",
+    ]);
+    for w in [&plain, &best] {
+        assert_eq!(w["converged"], true, "{w}");
+        assert!(
+            (w["velocity"].as_f64().unwrap() - target).abs() < 1e-9,
+            "{w}"
+        );
+        let b = w["free"]["hip_torque.b"].as_f64().unwrap();
+        let slope = w["free"]["walker.slope"].as_f64().unwrap();
+        assert!(
+            (-1.0..=1.0).contains(&b) && (0.03..=0.09).contains(&slope),
+            "{w}"
+        );
+    }
+    assert!(
+        best["margin"].as_f64().unwrap() >= plain["margin"].as_f64().unwrap(),
+        "{plain} {best}"
+    );
+}
+
+#[test]
 fn bad_input_exits_2_naming_the_flag_or_the_label() {
     for (args, needle) in [
         (vec!["--sequence", "B C Q"], "`Q`"),

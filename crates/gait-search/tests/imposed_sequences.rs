@@ -508,3 +508,129 @@ fn a_survey_of_a_walking_sequence_finds_its_gait() {
         assert!(b.margins.margin >= m.margin);
     }
 }
+
+#[test]
+fn a_far_velocity_target_is_reached_by_the_march_and_the_free_engine_walks_it() {
+    use contact_phases::PaperLabel;
+    use gait_search::imposed::{march_targets, Target, TargetMarchEnd, TargetMarchOptions};
+    // The compass gait 15% faster, its hip torque free, from its own orbit (at 25% its swing
+    // foot scuffs the ground, and the free engine ends the step there).
+    let Case {
+        mut model, guess, ..
+    } = case("compass-gait");
+    let sol = solve_imposed(&mut model, &guess, &ShootingOptions::default()).unwrap();
+    let v0 = model.target_value(&sol.orbit, Target::Velocity).unwrap();
+    let v = 1.15 * v0;
+    let sim = model.simulator().clone();
+    let spec = model.spec().clone();
+    let mut fast = ImposedWalker::new(sim, spec, vec![PaperLabel::B]);
+    let mut start = sol.orbit.clone();
+    start.p = vec![fast.simulator().config().hip_torque.b];
+    let opts = TargetMarchOptions::default();
+    let m = march_targets(&mut fast, &start, &[(Target::Velocity, v)], &opts).unwrap();
+    eprintln!(
+        "compass velocity {v0:.5} -> {v:.5} l/s: {:?} in {} solves, hip torque {:.5} N m",
+        m.end, m.solves, m.orbit.p[0]
+    );
+    assert_eq!(m.end, TargetMarchEnd::Reached);
+    assert_eq!(m.reached, 1.0);
+    assert_eq!(m.targets, vec![(Target::Velocity, v)]);
+    assert_eq!(fast.targets(), &[(Target::Velocity, v)]);
+    // A solution of the cycle with its target.
+    let f = gait_search::shooting::residuals(&fast, &m.orbit).unwrap();
+    assert!(f.iter().all(|r| r.abs() < 1e-9), "{f:?}");
+    // The free engine with that torque walks the same orbit at that velocity.
+    let mut cfg = fast.simulator().config().clone();
+    cfg.hip_torque.b = m.orbit.p[0];
+    let sim = contact_phases::Simulator::new(cfg).unwrap();
+    let mg = fast.margins(&m.orbit, &MarginOptions::default()).unwrap();
+    assert!(mg.margin > 0.0, "{mg:?}");
+    let section = fast.section_state(&m.orbit).unwrap();
+    let (rec, next) = sim.step(&section).unwrap();
+    let (_, z0) = section_from_state(sim.walker(), &section);
+    let (_, z1) = section_from_state(sim.walker(), &next.unwrap());
+    assert!(distance(&z0, &z1) < 1e-8);
+    assert!((rec.velocity.unwrap() - v).abs() < 1e-8);
+}
+
+#[test]
+fn a_march_that_cannot_reach_its_target_stops_at_a_solved_orbit_and_says_so() {
+    use contact_phases::PaperLabel;
+    use gait_search::imposed::{march_targets, Target, TargetMarchEnd, TargetMarchOptions};
+    // Ten times the compass gait's speed is not a walk: the march stops short, on an orbit
+    // that solves its cycle with the targets it holds.
+    let Case {
+        mut model, guess, ..
+    } = case("compass-gait");
+    let sol = solve_imposed(&mut model, &guess, &ShootingOptions::default()).unwrap();
+    let v0 = model.target_value(&sol.orbit, Target::Velocity).unwrap();
+    let sim = model.simulator().clone();
+    let spec = model.spec().clone();
+    let mut fast = ImposedWalker::new(sim, spec, vec![PaperLabel::B]);
+    let mut start = sol.orbit.clone();
+    start.p = vec![fast.simulator().config().hip_torque.b];
+    let opts = TargetMarchOptions {
+        budget: 14,
+        ..TargetMarchOptions::default()
+    };
+    let m = march_targets(&mut fast, &start, &[(Target::Velocity, 10.0 * v0)], &opts).unwrap();
+    eprintln!("{:?} at {:.4} after {} solves", m.end, m.reached, m.solves);
+    assert_ne!(m.end, TargetMarchEnd::Reached);
+    assert!(m.reached < 1.0 && m.solves <= 14);
+    let held = m.targets[0].1;
+    assert!((held - (v0 + m.reached * 9.0 * v0)).abs() < 1e-12 * v0.max(1.0));
+    let f = gait_search::shooting::residuals(&fast, &m.orbit).unwrap();
+    assert!(f.iter().all(|r| r.abs() < 1e-9), "{f:?}");
+    let v = fast.target_value(&m.orbit, Target::Velocity).unwrap();
+    assert!((v - held).abs() < 1e-9, "{v} vs {held}");
+}
+
+#[test]
+fn the_best_margin_search_with_a_velocity_target_keeps_the_velocity() {
+    use contact_phases::PaperLabel;
+    use gait_search::imposed::{best_margin, BestMarginError, BestMarginOptions, Target};
+    // gait5's orbit held at its own velocity, the torque of I solved for it and the torque
+    // of B searched, 4 solves.
+    let Case {
+        mut model, guess, ..
+    } = case("gait5");
+    let sol = solve_imposed(&mut model, &guess, &ShootingOptions::default()).unwrap();
+    let v = model.target_value(&sol.orbit, Target::Velocity).unwrap();
+    let sim = model.simulator().clone();
+    let spec = model.spec().clone();
+    let hip = sim.config().hip_torque;
+    let mass = sim.walker().params().total_mass;
+    let mut model = ImposedWalker::new(sim, spec, vec![PaperLabel::B, PaperLabel::I]);
+    model.set_targets(vec![(Target::Velocity, v)]);
+    let mut start = sol.orbit.clone();
+    start.p = vec![hip.b, hip.i];
+    let opts = BestMarginOptions {
+        budget: 4,
+        solved: vec![1],
+        ..BestMarginOptions::default_for(2, mass)
+    };
+    let best = best_margin(&mut model, &start, &opts).unwrap();
+    eprintln!(
+        "start margin {:.6}, best {:.6} at {} with torques {:?} ({} solves)",
+        best.start_margin, best.margins.margin, best.margins.binding, best.orbit.p, best.solves
+    );
+    assert!(best.margins.margin >= best.start_margin);
+    let got = model.target_value(&best.orbit, Target::Velocity).unwrap();
+    assert!((got - v).abs() < 1e-9, "{got} vs {v}");
+    for (p, (lo, hi)) in best.orbit.p.iter().zip(&opts.bounds) {
+        assert!(lo <= p && p <= hi);
+    }
+    let f = gait_search::shooting::residuals(&model, &best.orbit).unwrap();
+    assert!(f.iter().all(|r| r.abs() < 1e-9), "{f:?}");
+    // One solved parameter per target, distinct: else a typed error.
+    for solved in [vec![], vec![0, 1], vec![2]] {
+        let bad = BestMarginOptions {
+            solved,
+            ..opts.clone()
+        };
+        assert!(matches!(
+            best_margin(&mut model, &start, &bad),
+            Err(BestMarginError::Solved { .. })
+        ));
+    }
+}

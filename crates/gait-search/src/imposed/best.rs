@@ -12,6 +12,10 @@
 //! budget of orbit solves is spent. It is deterministic, and every orbit it returns is a
 //! converged solution.
 //!
+//! With targets on the model (a velocity, say), `solved` names one free parameter per target
+//! that the orbit solve determines instead of the search: the search moves the others, and an
+//! orbit whose solved parameters leave their bounds is not kept.
+//!
 //! A negative best margin is a numerical certificate, within the bounds and the budget
 //! searched and from this start, that no torques make the sequence admissible; not a proof
 //! over all torques.
@@ -32,6 +36,9 @@ pub struct BestMarginOptions {
     pub min_step: f64,
     /// Orbit solves at most.
     pub budget: usize,
+    /// Indices into `Orbit::p` of the parameters the solve determines, one per target of the
+    /// model (empty without targets).
+    pub solved: Vec<usize>,
     /// The solver's options.
     pub shooting: ShootingOptions,
     /// The margin's options.
@@ -48,6 +55,7 @@ impl BestMarginOptions {
             step: 0.25,
             min_step: 1e-3,
             budget: 60,
+            solved: Vec::new(),
             shooting: ShootingOptions::default(),
             margin: MarginOptions::default(),
         }
@@ -78,9 +86,20 @@ pub enum BestMarginError {
         /// Free torques.
         want: usize,
     },
-    /// The start does not solve with its torques held (or its margin cannot be evaluated).
+    /// The start does not solve with its torques held (or its margin cannot be evaluated,
+    /// or a solved parameter leaves its bounds).
     #[error("the start does not solve with its torques held")]
     Start,
+    /// The solved parameters do not fit the targets: one each, distinct, among the free ones.
+    #[error("solved parameters {solved:?} for {targets} targets and {free} free parameters: one distinct free parameter per target is needed")]
+    Solved {
+        /// The indices given.
+        solved: Vec<usize>,
+        /// The model's targets.
+        targets: usize,
+        /// The free parameters.
+        free: usize,
+    },
 }
 
 /// One orbit solve with the torques held at `p`, warm-started from `from`, and its margins.
@@ -94,10 +113,17 @@ fn evaluate(
     *solves += 1;
     let mut guess = from.clone();
     guess.p = p.to_vec();
-    model.pin(Some(p.to_vec()));
+    model.pin_except(p, &opts.solved);
     let sol = solve_imposed(model, &guess, &opts.shooting);
     model.pin(None);
     let sol = sol.ok().filter(|s| s.converged())?;
+    let inside = opts.solved.iter().all(|&k| {
+        let (lo, hi) = opts.bounds[k];
+        (lo..=hi).contains(&sol.orbit.p[k])
+    });
+    if !inside {
+        return None;
+    }
     let m = model.margins(&sol.orbit, &opts.margin).ok()?;
     Some((sol.orbit, m))
 }
@@ -116,12 +142,32 @@ pub fn best_margin(
             want: n,
         });
     }
+    let targets = model.targets().len();
+    let distinct = opts
+        .solved
+        .iter()
+        .enumerate()
+        .all(|(i, k)| *k < n && !opts.solved[..i].contains(k));
+    if opts.solved.len() != targets || !distinct {
+        return Err(BestMarginError::Solved {
+            solved: opts.solved.clone(),
+            targets,
+            free: n,
+        });
+    }
     let mut solves = 0usize;
     let p0: Vec<f64> = start
         .p
         .iter()
         .zip(&opts.bounds)
-        .map(|(v, (lo, hi))| v.clamp(*lo, *hi))
+        .enumerate()
+        .map(|(k, (v, (lo, hi)))| {
+            if opts.solved.contains(&k) {
+                *v
+            } else {
+                v.clamp(*lo, *hi)
+            }
+        })
         .collect();
     let (mut best_orbit, mut best) =
         evaluate(model, start, &p0, opts, &mut solves).ok_or(BestMarginError::Start)?;
@@ -129,7 +175,7 @@ pub fn best_margin(
     let mut step = opts.step;
     while step >= opts.min_step && solves < opts.budget {
         let mut improved = false;
-        'coords: for k in 0..n {
+        'coords: for k in (0..n).filter(|k| !opts.solved.contains(k)) {
             for sign in [1.0, -1.0] {
                 if solves >= opts.budget {
                     break 'coords;

@@ -144,18 +144,23 @@ fn predict(points: &[MarginPoint], value: f64) -> Orbit {
     if dv == 0.0 {
         return last.orbit.clone();
     }
-    let s = (value - last.value) / dv;
+    secant(&prev.orbit, &last.orbit, (value - last.value) / dv)
+}
+
+/// The secant through `prev` and `last`, `s` of their difference beyond `last`: every unknown
+/// extrapolated, the durations kept above half of `last`'s.
+pub(super) fn secant(prev: &Orbit, last: &Orbit, s: f64) -> Orbit {
     let lerp = |a: f64, b: f64| b + s * (b - a);
-    let mut o = last.orbit.clone();
-    for (xo, (xa, xb)) in o.x.iter_mut().zip(prev.orbit.x.iter().zip(&last.orbit.x)) {
+    let mut o = last.clone();
+    for (xo, (xa, xb)) in o.x.iter_mut().zip(prev.x.iter().zip(&last.x)) {
         for (v, (a, b)) in xo.iter_mut().zip(xa.iter().zip(xb)) {
             *v = lerp(*a, *b);
         }
     }
-    for (t, (a, b)) in o.t.iter_mut().zip(prev.orbit.t.iter().zip(&last.orbit.t)) {
+    for (t, (a, b)) in o.t.iter_mut().zip(prev.t.iter().zip(&last.t)) {
         *t = lerp(*a, *b).max(0.5 * b);
     }
-    for (p, (a, b)) in o.p.iter_mut().zip(prev.orbit.p.iter().zip(&last.orbit.p)) {
+    for (p, (a, b)) in o.p.iter_mut().zip(prev.p.iter().zip(&last.p)) {
         *p = lerp(*a, *b);
     }
     o

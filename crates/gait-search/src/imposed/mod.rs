@@ -100,8 +100,8 @@ pub struct ImposedWalker {
     /// Free configuration paths other than hip torques (after the torques in `Orbit::p`).
     free_paths: Vec<String>,
     plan: Vec<[AnkleMode; 2]>,
-    /// Values the free torques are held at (extra equations `p - pinned = 0`), if any.
-    pinned: Option<Vec<f64>>,
+    /// Free parameters held (index into `Orbit::p`, value): extra equations `p_i - v = 0`.
+    pinned: Vec<(usize, f64)>,
     /// Targets of the orbit (extra equations).
     targets: Vec<(Target, f64)>,
 }
@@ -136,6 +136,7 @@ mod guess;
 mod linearized;
 mod margin;
 mod survey;
+mod target;
 pub use best::{best_margin, BestMargin, BestMarginError, BestMarginOptions};
 pub use continuation::{
     continue_margin, MarginBranch, MarginBranchEnd, MarginContinuationError,
@@ -143,6 +144,7 @@ pub use continuation::{
 };
 pub use margin::{MarginEntry, MarginOptions, Margins, Quantity};
 pub use survey::{free_step_start, survey, Survey, SurveyOptions};
+pub use target::{march_targets, TargetMarch, TargetMarchEnd, TargetMarchOptions};
 
 /// A segment's phase system (or its variational extension, [`linearized`]) with only the
 /// guards a shot acts on (the ankle's switch to mode 2): the free engine's other events would
@@ -272,7 +274,7 @@ impl ImposedWalker {
             free,
             free_paths: Vec::new(),
             plan,
-            pinned: None,
+            pinned: Vec::new(),
             targets: Vec::new(),
         }
     }
@@ -342,7 +344,41 @@ impl ImposedWalker {
     /// Hold the free parameters (torques, then paths) at `values` (one extra equation each:
     /// the system is square again and its orbit a function of them), or let them go (`None`).
     pub fn pin(&mut self, values: Option<Vec<f64>>) {
-        self.pinned = values.filter(|v| v.len() == self.free.len() + self.free_paths.len());
+        self.pinned = values
+            .filter(|v| v.len() == self.free.len() + self.free_paths.len())
+            .map(|v| v.into_iter().enumerate().collect())
+            .unwrap_or_default();
+    }
+
+    /// Hold every free parameter at `values` but those of `solved` (indices into
+    /// `Orbit::p`), which the solve determines: with one target per solved parameter the
+    /// system is square, the orbit a function of the held ones. `values` of the wrong length
+    /// let all go, like `pin(None)`.
+    pub fn pin_except(&mut self, values: &[f64], solved: &[usize]) {
+        self.pinned = if values.len() == self.free.len() + self.free_paths.len() {
+            values
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| !solved.contains(i))
+                .map(|(i, v)| (i, *v))
+                .collect()
+        } else {
+            Vec::new()
+        };
+    }
+
+    /// The targets imposed ([`ImposedWalker::set_targets`]).
+    pub fn targets(&self) -> &[(Target, f64)] {
+        &self.targets
+    }
+
+    /// The value of `target`'s quantity on `orbit` (step time s, step length l, velocity l/s).
+    pub fn target_value(&self, orbit: &Orbit, target: Target) -> Result<f64, ImposedError> {
+        Ok(match target {
+            Target::StepTime => orbit.period(),
+            Target::StepLength => self.step_length(orbit)?,
+            Target::Velocity => self.step_length(orbit)? / orbit.period(),
+        })
     }
 
     fn walker(&self) -> &Walker {
@@ -806,16 +842,14 @@ impl Segments for ImposedWalker {
     }
 
     fn extra(&self) -> usize {
-        self.pinned.as_ref().map_or(0, Vec::len) + self.targets.len()
+        self.pinned.len() + self.targets.len()
     }
 
     fn extra_residuals(&self, orbit: &Orbit, out: &mut [f64]) -> Result<(), ImposedError> {
         let mut k = 0;
-        if let Some(v) = &self.pinned {
-            for (p, v) in orbit.p.iter().zip(v) {
-                out[k] = p - v;
-                k += 1;
-            }
+        for &(i, v) in &self.pinned {
+            out[k] = orbit.p.get(i).copied().unwrap_or(v) - v;
+            k += 1;
         }
         let needs_length = self.targets.iter().any(|(t, _)| *t != Target::StepTime);
         let length = if needs_length {

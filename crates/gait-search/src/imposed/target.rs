@@ -1,0 +1,135 @@
+//! Reaching targets (a velocity, a step length, a step time) from an orbit that does not have
+//! them: a homotopy in the targets' values. A target far from the orbit's own value is rarely
+//! reached by one Newton solve (the gait5 preset's orbit at 0.53 l/s does not converge with
+//! its velocity set to 0.55 l/s and five torques free). So the targets are moved from the
+//! start orbit's values `v0` toward the wanted `v1` along `v(s) = v0 + s (v1 - v0)`: natural
+//! parameter continuation in `s`, a secant predictor on the orbit's unknowns, the solver as
+//! corrector, the step in `s` doubled after a success and halved after a failure, down to
+//! `min_step`. Where it stops short, `reached` says how far it came and the orbit is the last
+//! one solved, with its target values.
+
+use super::{solve_imposed, ImposedError, ImposedWalker, Target};
+use crate::imposed::continuation::secant;
+use crate::shooting::{Orbit, ShootingOptions, ShootingStop};
+
+/// Options of [`march_targets`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct TargetMarchOptions {
+    /// The first step in `s` (the whole way is 1).
+    pub step: f64,
+    /// Stop when the step falls under this.
+    pub min_step: f64,
+    /// Orbit solves at most.
+    pub budget: usize,
+    /// The solver's options.
+    pub shooting: ShootingOptions,
+}
+
+impl Default for TargetMarchOptions {
+    /// The whole way first, down to steps of 1/1024, 200 solves.
+    fn default() -> Self {
+        TargetMarchOptions {
+            step: 1.0,
+            min_step: 1.0 / 1024.0,
+            budget: 200,
+            shooting: ShootingOptions::default(),
+        }
+    }
+}
+
+/// How a march ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum TargetMarchEnd {
+    /// The targets were reached.
+    Reached,
+    /// The step fell under `min_step`: the last solve's stop says why it failed.
+    Stuck(String),
+    /// The budget of solves was spent.
+    Budget,
+}
+
+/// The result of [`march_targets`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct TargetMarch {
+    /// The last orbit solved (the start if none was).
+    pub orbit: Orbit,
+    /// How far along the way it is, 0..=1.
+    pub reached: f64,
+    /// Its targets: each target with the value it holds at `orbit`.
+    pub targets: Vec<(Target, f64)>,
+    /// Orbit solves made.
+    pub solves: usize,
+    /// How it ended.
+    pub end: TargetMarchEnd,
+}
+
+/// Move the targets of `model` from their values at `start` (a converged orbit of `model`
+/// with no targets) to `targets`, solving the orbit at each step. The model must have as
+/// many free parameters as targets or more (its system square or underdetermined). On
+/// return the model holds the targets of the last orbit solved.
+pub fn march_targets(
+    model: &mut ImposedWalker,
+    start: &Orbit,
+    targets: &[(Target, f64)],
+    opts: &TargetMarchOptions,
+) -> Result<TargetMarch, ImposedError> {
+    let v0: Vec<f64> = targets
+        .iter()
+        .map(|(t, _)| model.target_value(start, *t))
+        .collect::<Result<_, _>>()?;
+    let at = |s: f64| -> Vec<(Target, f64)> {
+        targets
+            .iter()
+            .zip(&v0)
+            .map(|((t, v1), v0)| (*t, v0 + s * (v1 - v0)))
+            .collect()
+    };
+    let (mut prev, mut last) = (None::<(f64, Orbit)>, (0.0, start.clone()));
+    let mut ds = opts.step.clamp(opts.min_step.max(f64::MIN_POSITIVE), 1.0);
+    let mut solves = 0usize;
+    let mut why = String::new();
+    let end = loop {
+        if last.0 >= 1.0 {
+            break TargetMarchEnd::Reached;
+        }
+        if ds < opts.min_step {
+            break TargetMarchEnd::Stuck(why);
+        }
+        if solves >= opts.budget {
+            break TargetMarchEnd::Budget;
+        }
+        let s = (last.0 + ds).min(1.0);
+        let guess = match &prev {
+            Some((sp, op)) if last.0 > *sp => secant(op, &last.1, (s - last.0) / (last.0 - sp)),
+            _ => last.1.clone(),
+        };
+        model.set_targets(at(s));
+        solves += 1;
+        match solve_imposed(model, &guess, &opts.shooting) {
+            Ok(sol) if sol.converged() => {
+                prev = Some(std::mem::replace(&mut last, (s, sol.orbit)));
+                ds *= 2.0;
+            }
+            Ok(sol) => {
+                why = match sol.stop {
+                    ShootingStop::Collapsed { segment } => format!("segment {segment} collapsed"),
+                    other => format!("{other:?}"),
+                };
+                ds *= 0.5;
+            }
+            Err(e) => {
+                why = e.to_string();
+                ds *= 0.5;
+            }
+        }
+    };
+    let reached = at(last.0);
+    model.set_targets(reached.clone());
+    Ok(TargetMarch {
+        orbit: last.1,
+        reached: last.0,
+        targets: reached,
+        solves,
+        end,
+    })
+}
