@@ -65,6 +65,29 @@ pub struct GaitArgs {
     out: Option<PathBuf>,
 }
 
+impl GaitArgs {
+    /// `biped gait --preset PRESET --sequence SEQUENCE --free .. --target .. --json`.
+    pub(crate) fn imposed(
+        preset: &str,
+        sequence: &str,
+        free: Vec<String>,
+        target: Vec<String>,
+    ) -> Self {
+        GaitArgs {
+            preset: Some(preset.to_string()),
+            config: None,
+            sequence: sequence.to_string(),
+            free,
+            target,
+            maximize_margin: false,
+            budget: 60,
+            rtol: 1e-12,
+            json: true,
+            out: None,
+        }
+    }
+}
+
 /// `hip_torque.X` -> the label.
 fn torque_label(path: &str) -> Option<PaperLabel> {
     let x = path.strip_prefix("hip_torque.")?;
@@ -151,6 +174,7 @@ fn solve_orbit(
     model: &mut ImposedWalker,
     guess: &Orbit,
     targets: &[(Target, f64)],
+    bounds: &[(f64, f64)],
     shooting: &ShootingOptions,
 ) -> Result<Solved, UserError> {
     model.set_targets(vec![]);
@@ -168,6 +192,7 @@ fn solve_orbit(
     }
     let opts = TargetMarchOptions {
         shooting: *shooting,
+        bounds: bounds.to_vec(),
         ..TargetMarchOptions::default()
     };
     let march = march_targets(model, &base.orbit, targets, &opts).map_err(user)?;
@@ -294,7 +319,8 @@ pub fn gait(args: &GaitArgs) -> Result<(String, bool), UserError> {
         *p = p.clamp(*lo, *hi);
     }
     let shooting = ShootingOptions::default();
-    let solved = solve_orbit(&mut model, &guess, &targets, &shooting)?;
+    let bounds: Vec<(f64, f64)> = free.iter().map(|f| (f.1, f.2)).collect();
+    let solved = solve_orbit(&mut model, &guess, &targets, &bounds, &shooting)?;
     let sol = solved.sol;
     let fail = |reason: String, text: String| -> (String, bool) {
         if args.json {
@@ -323,7 +349,22 @@ pub fn gait(args: &GaitArgs) -> Result<(String, bool), UserError> {
             .collect();
         let why = match &m.end {
             TargetMarchEnd::Stuck(w) => format!("stuck ({w})"),
+            TargetMarchEnd::Bounds(k) => match free.get(*k) {
+                Some((p, lo, hi)) => format!("stopped at the bounds: {p} would leave {lo}:{hi}"),
+                None => "stopped at the bounds".to_string(),
+            },
             _ => "out of solves".to_string(),
+        };
+        // The last orbit solved: its free parameters and margin.
+        let values: Vec<String> = free
+            .iter()
+            .zip(&m.orbit.p)
+            .map(|(f, v)| format!("{} = {v:.6}", f.0))
+            .collect();
+        let mg = model.margins(&m.orbit, &MarginOptions::default()).ok();
+        let at = match &mg {
+            Some(mg) => format!("margin {:.5} at {}", mg.margin, mg.binding),
+            None => "margin not evaluated".to_string(),
         };
         let reason = format!(
             "targets not reached: {:.3} of the way from the orbit's own values, {}, {why} after {} solves",
@@ -331,7 +372,19 @@ pub fn gait(args: &GaitArgs) -> Result<(String, bool), UserError> {
             got.join(", "),
             m.solves
         );
-        return Ok(fail(reason.clone(), reason));
+        if args.json {
+            let reached = json!({
+                "fraction": m.reached,
+                "targets": m.targets.iter().map(|(t, v)| (target_name(*t).to_string(), json!(v))).collect::<serde_json::Map<_, _>>(),
+                "free": free.iter().zip(&m.orbit.p).map(|(f, v)| (f.0.clone(), json!(v))).collect::<serde_json::Map<_, _>>(),
+                "margin": mg.as_ref().map(|g| g.margin),
+                "binding": mg.as_ref().map(|g| g.binding.to_string()),
+            });
+            let v = json!({"converged": false, "sequence": args.sequence, "reason": reason, "reached": reached});
+            return Ok((format!("{v}\n"), false));
+        }
+        let text = format!("{reason}\n  last orbit: {}; {at}", values.join(", "));
+        return Ok(fail(reason, text));
     }
     // A free parameter the target solve took out of its bounds: not the orbit asked for.
     let outside: Vec<String> = free

@@ -17,6 +17,7 @@ mod model_cmd;
 mod plot;
 mod progress;
 mod reproduce_cmd;
+mod reproduce_evidence;
 mod simulate_cmd;
 mod survey_cmd;
 mod walker_args;

@@ -7,13 +7,15 @@ use std::time::Instant;
 
 use biped_model::Walker;
 use clap::Args;
-use gait_search::study::{GaitRun, Study, StudyResult};
+use gait_search::study::{GaitRun, Study, StudyResult, TOE_RULE_STEPS};
 use gait_search::summary::GaitSummary;
 
 use crate::plot::gaits::{animation, comparison_figures, foot_figures, stick_figure};
 use crate::plot::{atlas_picture, basin_picture, Kind, Plot, PALETTE};
+use crate::reproduce_evidence::{heel_evidence, velocity_march, HeelEvidence, VelocityMarch};
 use crate::survey_cmd::{survey_rows, survey_table, SurveyArgs};
 use crate::{grid_io, wln, UserError};
+use serde_json::Value;
 
 /// Arguments of `biped reproduce`.
 #[derive(Args, Debug)]
@@ -154,10 +156,40 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<String, UserError> {
             format!("{}\n", serde_json::Value::Array(rows.clone())),
         )
         .map_err(io(&path))?;
-        Some((sa.command_line(), survey_table(&rows)))
+        let table = survey_table(&rows);
+        Some(Survey {
+            command: sa.command_line(),
+            table,
+            rows,
+        })
     };
-    // 7. The report.
-    let report = report(&res, survey.as_ref(), t0.elapsed().as_secs_f64());
+    // 7. The evidence of the report's reasoning: the heel-strike sectors, and (not with
+    // --quick) the gait-5 velocity march.
+    progress("heel-strike sectors");
+    let heel = heel_evidence(out)?;
+    let march = match res.runs.iter().find(|r| r.n == 5) {
+        Some(run) if !args.quick => match &run.summary {
+            Ok(s) => {
+                progress("gait 5 marched toward the paper's velocity");
+                let v = PAPER_V[4].unwrap_or(f64::NAN);
+                Some(velocity_march(
+                    &s.raw_sequence,
+                    run.config.walker.total_mass,
+                    v,
+                )?)
+            }
+            Err(_) => None,
+        },
+        _ => None,
+    };
+    // 8. The report.
+    let ev = Evidence {
+        survey: survey.as_ref(),
+        heel: &heel,
+        march: march.as_ref(),
+        quick: args.quick,
+    };
+    let report = report(&res, &ev, t0.elapsed().as_secs_f64());
     let path = out.join("REPORT.md");
     std::fs::write(&path, &report).map_err(io(&path))?;
     Ok(format!(
@@ -167,7 +199,49 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<String, UserError> {
     ))
 }
 
-fn report(res: &StudyResult, survey: Option<&(String, String)>, seconds: f64) -> String {
+/// The survey as the report uses it.
+struct Survey {
+    command: String,
+    table: String,
+    rows: Vec<Value>,
+}
+
+/// What the report's reasoning rests on, computed in this run.
+struct Evidence<'a> {
+    survey: Option<&'a Survey>,
+    heel: &'a HeelEvidence,
+    march: Option<&'a VelocityMarch>,
+    quick: bool,
+}
+
+/// The best the survey found for gait `g`'s exact sequence, in a few words.
+fn survey_best(survey: Option<&Survey>, g: usize) -> String {
+    let Some(sv) = survey else {
+        return "imposed sequence: survey not run".into();
+    };
+    let rows: Vec<&Value> = sv
+        .rows
+        .iter()
+        .filter(|r| r["gait"].as_u64() == Some(g as u64))
+        .collect();
+    let best = rows
+        .iter()
+        .filter(|r| r["orbit"].as_bool() == Some(true))
+        .filter_map(|r| r["margin"].as_f64().map(|m| (m, r)))
+        .max_by(|a, b| a.0.total_cmp(&b.0));
+    match best {
+        None => format!("imposed sequence: no orbit closed in {} cells", rows.len()),
+        Some((m, r)) => format!(
+            "imposed sequence: best margin {m:.3} ({}, M = {} kg) at {}",
+            r["variant"].as_str().unwrap_or("?"),
+            r["mass"],
+            r["binding"].as_str().unwrap_or("?")
+        ),
+    }
+}
+
+fn report(res: &StudyResult, ev: &Evidence, seconds: f64) -> String {
+    let survey = ev.survey;
     let (runs, branches, critical, atlases, mass) = (
         &res.runs,
         &res.branches,
@@ -229,14 +303,8 @@ fn report(res: &StudyResult, survey: Option<&(String, String)>, seconds: f64) ->
     for run in runs {
         wln!(r, "- gait{}: {}", run.n, run.config.description);
     }
-    // The research log of the gait searches (docs/gait-searches.md), as prose: what was tried, not recomputed.
-    let log = SEARCH_LOG.replacen(
-        "# Gait 4: the searches so far",
-        "### Gait 4: the searches so far",
-        1,
-    );
-    wln!(r, "\n{}", log.trim_end());
     wln!(r, "\n## The paper beside ours\n");
+    wln!(r, "Each claim of the paper with ours beside it; the reasons are in the sections after the table.\n");
     wln!(r, "| claim (paper) | paper | ours | verdict |");
     wln!(r, "|---|---|---|---|");
     for run in runs {
@@ -262,6 +330,7 @@ fn report(res: &StudyResult, survey: Option<&(String, String)>, seconds: f64) ->
         let mass = run.config.walker.total_mass;
         let exact = matches!(&run.summary, Ok(s) if s.exact);
         let paper_has_fh = contact_phases::record::GAITS[i].contains("F H");
+        let imposed = survey_best(survey, run.n);
         let why = if agrees {
             let mut w = "agrees".to_string();
             if mass != 10.0 {
@@ -270,13 +339,14 @@ fn report(res: &StudyResult, survey: Option<&(String, String)>, seconds: f64) ->
                 ));
             }
             if !exact {
-                w.push_str("; inexact: an unlabelled phase (the new stance foot rocking on its heel) lasts over the chatter threshold");
+                w.push_str("; inexact: the new stance foot rocks on its heel for longer than the chatter threshold");
             }
+            w.push_str(&format!("; {imposed}"));
             w
         } else if paper_has_fh {
-            "differs: not found. Its sequence has a heel-strike F followed by H (double support on the flat trailing foot and the arriving heel). Swept over every direction of the arriving heel's velocity at 60 heel-strike poses of the seven-link walker (phase D, steps 0.2-0.9 l, four swing-foot pitches; test `heel_strike_sectors`, docs/heel-strike-sectors.md): with MODEL.md's rigid arriving ankle F H occurs in one sliver of directions per pose, 0.003 to 0.72 degrees wide; with a spring arriving ankle and the model's own foot pitch no descending heel direction gives it (a foot pitched 0.1 rad toe-down does, at steps up to 0.5 l, for a heel moving backward). So it is rare in this model, not shown impossible; whether the paper's gaits reach those directions is not shown".to_string()
+            format!("differs: not found; {imposed}; [why](#the-heel-strike-f-followed-by-h-gaits-1-2-3)")
         } else if contact_phases::record::GAITS[i].contains("I L") {
-            format!("differs: not found. Its foot-strike L must keep the trailing toe for the push-off A that follows; in this model L keeps it only while the trailing foot is within about 0.4 rad of flat ({} rad at a step of 0.4 l, {} rad at 0.8 l), whatever the pre-impact velocity (test `foot_strike_on_a_trailing_toe`), and the gaits found have their trailing foot at {} rad already at the heel-strike G, turning at {} rad/s: L, when it comes before the toe-off, releases the toe (docs/gait-searches.md says what was tried)", fmt_opt(toe.critical[0].map(f64::abs), 2), fmt_opt(toe.critical[1].map(f64::abs), 2), fmt_opt(toe.heel_strike.map(|h| h.0.abs()), 2), fmt_opt(toe.heel_strike.map(|h| h.1.abs()), 1))
+            format!("differs: not found; {imposed}; [why](#the-foot-strike-l-keeping-the-trailing-toe-gait-4)")
         } else if same_gait {
             format!(
                 "differs: a stable gait {} exists, but at K = ({:.2}, {:.2}), not at the paper's stiffness (see the preset description)",
@@ -325,6 +395,32 @@ fn report(res: &StudyResult, survey: Option<&(String, String)>, seconds: f64) ->
                 run.n
             );
         }
+    }
+    match ev.march {
+        Some(m) => wln!(
+            r,
+            "| an admissible gait 5 at K = (40, 95) walks at {} l/s | stable gait 5 | {} | {} |",
+            m.target,
+            m.short(),
+            if m.admissible() {
+                "agrees".to_string()
+            } else {
+                format!(
+                    "differs: not found with the torques within +/-{} N m; [below](#gait-5-at-the-papers-velocity)",
+                    m.bound
+                )
+            }
+        ),
+        None => wln!(
+            r,
+            "| an admissible gait 5 at K = (40, 95) walks at {} l/s | stable gait 5 | {} | - |",
+            PAPER_V[4].unwrap_or(f64::NAN),
+            if ev.quick {
+                "not run (--quick)"
+            } else {
+                "no gait-5 orbit to start from"
+            }
+        ),
     }
     let crit = match &critical {
         Some((p, a, b)) => format!("gait {a} -> {b} at K_a = {p:.2}"),
@@ -421,7 +517,21 @@ fn report(res: &StudyResult, survey: Option<&(String, String)>, seconds: f64) ->
                 .collect::<Vec<_>>()
                 .join(", ")
         };
-        wln!(r, "| gait 3 where K_a, K_b close and large; 4, 5 where K_b/K_a large | section 4.1 | {name} ({ranges}, {} points): {found} | differs: with the atlas base (M = {} kg) only the gait-5 pattern was found, at K_a >= about 70, in narrow regions (see `{name}.png`) |", a.points.len(), atlas_mass);
+        // Which gaits, and from which K_a on (the stable points).
+        let stable: Vec<_> = a.points.iter().filter(|p| p.found && p.stable).collect();
+        let a_min = stable.iter().map(|p| p.a).fold(f64::INFINITY, f64::min);
+        let kinds: Vec<&str> = counts.iter().map(|(g, _)| g.as_str()).collect();
+        let verdict = if kinds.iter().any(|g| ["1", "2", "3", "4"].contains(g)) {
+            "compare (see the figure)".to_string()
+        } else if stable.is_empty() {
+            format!("differs: no stable gait on this grid (M = {atlas_mass} kg)")
+        } else {
+            format!(
+                "differs: only gait {} on this grid (M = {atlas_mass} kg), from K_a = {a_min} on (`{name}.png`)",
+                kinds.join(", ")
+            )
+        };
+        wln!(r, "| gait 3 where K_a, K_b close and large; 4, 5 where K_b/K_a large | section 4.1 | {name} ({ranges}, {} points): {found} | {verdict} |", a.points.len());
     }
     let (m_lo, m_hi) = mass
         .iter()
@@ -429,10 +539,15 @@ fn report(res: &StudyResult, survey: Option<&(String, String)>, seconds: f64) ->
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), m| {
             (a.min(m), b.max(m))
         });
+    let gait5_mass = runs
+        .iter()
+        .find(|r| r.n == 5)
+        .map_or(f64::NAN, |r| r.config.walker.total_mass);
     wln!(
         r,
-        "| total mass M (the paper leaves it open) | - | M = 10 kg (MODEL.md 1) by default; the prototype gait, torques and stiffness fixed in N m, exists for M in [{m_lo:.2}, {m_hi:.2}] kg. A stable gait 5 at the paper's K = (40, 95) was found with M = 4, 4.5 and 5 kg (`biped search-actuation --gait 5 --ka 40 --kb 95 --mass M --seed 1`, torques and stiffness scaled by M / 10 on the way) and not with M = 6, 7, 8 or 10 kg; the `gait5` preset has M = 4 kg | partly calibrated: M of about 4-5 kg reproduces gait 5 at the paper's stiffness (not its velocity); gaits 1-3 were not found (above); gait 4 was not found at M = 4 or 10 kg |"
+        "| total mass M (the paper leaves it open) | - | 10 kg by default (MODEL.md 1); the prototype gait exists for M in [{m_lo:.2}, {m_hi:.2}] kg (torques, stiffness fixed); the `gait5` preset has M = {gait5_mass} kg | partly calibrated: gait 5 at the paper's stiffness needs the lighter walker, and not at the paper's velocity |"
     );
+    why_not_found(&mut r, ev, toe);
     wln!(
         r,
         "\n## Stiffness study (paper section 4.1, Figs. 11, 13-15)\n"
@@ -459,11 +574,11 @@ fn report(res: &StudyResult, survey: Option<&(String, String)>, seconds: f64) ->
     }
     wln!(
         r,
-        "## The five sequences imposed: a survey over the mass and the impulse rule\n"
+        "## The five sequences imposed: a survey over the mass and the impact model\n"
     );
-    match survey {
+    match survey.map(|s| (&s.command, &s.table)) {
         Some((cmd, table)) => {
-            wln!(r, "Each row imposes the paper's sequence of the gait on its preset's walker at the paper's stiffness, with the total mass and the impact-model variant of the row (MODEL.md 6b: `paper` is MODEL.md's impact model; `new-contact` checks only the new contact's impulse, keeping the persisting contacts for the force check after the impact, which lets the ground pull for that instant). Guided flows of the imposed sequence from perturbed starts and torques give first guesses; the sequence solver closes the orbit; the margin search over the hip torques of the sequence's labels gives the best margin, and its binding constraint names what forbids the gait where it is negative. A row with no orbit, or a negative margin, is a result of that search only (its flows, solves and budget), not a proof. Computed by `{cmd}` (survey.json holds every field).\n");
+            wln!(r, "Each row imposes the paper's sequence of the gait on its preset's walker at the paper's stiffness, with the total mass and the impact-model variant of the row (MODEL.md 6b; `paper` is MODEL.md's own model, the others change one assumption each: `biped survey --help` names them). Guided flows of the imposed sequence from perturbed starts and torques give first guesses; the sequence solver closes the orbit; the margin search over the hip torques of the sequence's labels gives the best margin, and its binding constraint names what forbids the gait where it is negative. A row with no orbit, or a negative margin, is a result of that search only (its flows, solves and budget), not a proof. Computed by `{cmd}` (survey.json holds every field).\n");
             wln!(r, "{table}");
         }
         None => wln!(
@@ -483,5 +598,55 @@ fn report(res: &StudyResult, survey: Option<&(String, String)>, seconds: f64) ->
     for (name, _) in atlases {
         wln!(r, "## {name}\n\n![{name}]({name}.png)\n");
     }
+    // The research log of the gait searches (docs/gait-searches.md): what was tried, not
+    // recomputed here.
+    let log = SEARCH_LOG
+        .replacen(
+            "# The gait searches so far",
+            "## Research log: the gait searches so far (docs/gait-searches.md, not recomputed)",
+            1,
+        )
+        .replace("\n## ", "\n### ");
+    wln!(r, "{}", log.trim_end());
     r
+}
+
+/// The prose behind the table's verdicts on gaits 1-5, from the evidence computed in this run.
+fn why_not_found(mut r: &mut String, ev: &Evidence, toe: &gait_search::study::ToeRule) {
+    wln!(r, "\n## Why gaits 1-4 are not found here\n");
+    wln!(r, "### The heel-strike F followed by H (gaits 1, 2, 3)\n");
+    let h = ev.heel;
+    wln!(r, "Gaits 1, 2 and 3 have a heel-strike F after which the trailing foot stays flat on the ground with the arriving heel (H). At that impact every constraint but the new heel's already holds, so every impulse is linear in the arriving heel's velocity: the outcome depends on the pose and on the direction of that velocity only, not on the speed, the torques, the stiffness or M. This run swept every direction at {} poses of the seven-link walker (phase D, trailing foot flat, swing heel on the ground, steps {:.2}-{:.2} l, several pitches of the arriving foot; `biped heel-strike` writes the same tables, the test `heel_strike_sectors` checks them). Descending heel directions that give F H:\n", h.poses(), h.steps.first().unwrap_or(&f64::NAN), h.steps.last().unwrap_or(&f64::NAN));
+    wln!(r, "{}", h.lines());
+    wln!(r, "![heel-strike sectors](heel_sectors.png)\n");
+    wln!(r, "So F H is rare in this model, not shown impossible: whether a periodic gait reaches those directions is what the imposed sequences below test.\n");
+    wln!(
+        r,
+        "### The foot-strike L keeping the trailing toe (gait 4)\n"
+    );
+    wln!(r, "Gait 4's foot-strike L must keep the trailing toe for the push-off A that follows. In this model L keeps it only while the trailing foot is within about {} rad of flat at a step of {} l ({} rad at {} l), whatever the pre-impact velocity (test `foot_strike_on_a_trailing_toe`). The gait found at gait 4's preset has its trailing foot at {} rad already at the heel-strike G, turning at {} rad/s: L, when it comes before the toe-off, releases the toe.\n", fmt_opt(toe.critical[0].map(f64::abs), 2), TOE_RULE_STEPS[0], fmt_opt(toe.critical[1].map(f64::abs), 2), TOE_RULE_STEPS[1], fmt_opt(toe.heel_strike.map(|x| x.0.abs()), 2), fmt_opt(toe.heel_strike.map(|x| x.1.abs()), 1));
+    wln!(r, "### The exact sequences imposed\n");
+    match ev.survey {
+        Some(_) => wln!(r, "The survey below imposes each of the five sequences at its stiffness over the impact-model variants and masses; the table's verdicts quote its best cell per gait. A negative best margin names the constraint that forbids the gait in that search.\n"),
+        None => wln!(r, "Not run in this run (`--quick` or `--no-survey`): `biped survey` imposes each sequence over the impact-model variants and masses.\n"),
+    }
+    wln!(r, "### Gait 5 at the paper's velocity\n");
+    match ev.march {
+        Some(m) => {
+            wln!(r, "The sequence the `gait5` preset walks, imposed, its velocity moved from the preset's toward {} l/s by a homotopy in the target (each step an orbit solve, halved where it fails), the five torques of its phases free within +/-{} N m (the survey's bounds for this mass): {}.", m.target, m.bound, m.short());
+            if let Some(why) = m.reason() {
+                wln!(r, "The solver says: {why}.");
+            }
+            wln!(r, "\nComputed by `{}`.\n", m.command());
+        }
+        None => wln!(
+            r,
+            "{}\n",
+            if ev.quick {
+                "Not run with `--quick`."
+            } else {
+                "No gait-5 orbit to start from."
+            }
+        ),
+    }
 }

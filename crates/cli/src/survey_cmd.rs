@@ -231,13 +231,21 @@ fn cell(g: u8, variant: Variant, mass: f64, args: &SurveyArgs) -> Result<Value, 
 }
 
 impl SurveyArgs {
-    /// The survey of `biped reproduce`'s report: every gait, M = 4, 7, 10 kg, the paper's
-    /// impact model and the new-contact rule, 16 flows, 3 candidates, 20 margin solves.
+    /// The survey of `biped reproduce`'s report: every gait, M = 4, 7, 10 kg, every
+    /// impact-model variant, 16 flows, 3 candidates, 20 margin solves.
     pub(crate) fn for_report() -> Self {
         SurveyArgs {
             gaits: vec![1, 2, 3, 4, 5],
             mass: vec![4.0, 7.0, 10.0],
-            variants: vec![Variant::Paper, Variant::NewContact],
+            variants: vec![
+                Variant::Paper,
+                Variant::NewContact,
+                Variant::SpringAnkle,
+                Variant::NewContactSpringAnkle,
+                Variant::FootInertia,
+                Variant::UnilateralKnee,
+                Variant::LockAngle,
+            ],
             flows: 16,
             candidates: 3,
             budget: 20,

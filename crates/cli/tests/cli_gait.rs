@@ -124,10 +124,12 @@ fn a_target_keeps_the_free_bounds_and_the_margin_search_keeps_the_target() {
         SEQ,
         "--json",
     ]);
-    let target = 1.1 * v["velocity"].as_f64().unwrap();
+    let v0 = v["velocity"].as_f64().unwrap();
+    let target = 1.1 * v0;
     let t = format!("velocity={target}");
     // 10% faster needs a hip torque of some tenths of a N m: with the torque held within
-    // +/-0.01 N m the orbit found is refused, naming the torque.
+    // +/-0.01 N m the march stops at the bounds' edge, naming the torque, and says how far
+    // it came.
     let (code, out, err) = biped(&[
         "gait",
         "--preset",
@@ -145,9 +147,18 @@ fn a_target_keeps_the_free_bounds_and_the_margin_search_keeps_the_target() {
     assert_eq!(w["converged"], false);
     let reason = w["reason"].as_str().unwrap();
     assert!(
-        reason.contains("hip_torque.b") && reason.contains("outside -0.01:0.01"),
+        reason.contains("hip_torque.b would leave -0.01:0.01"),
         "{reason}"
     );
+    let reached = &w["reached"];
+    let (f, v) = (
+        reached["fraction"].as_f64().unwrap(),
+        reached["targets"]["velocity"].as_f64().unwrap(),
+    );
+    assert!(f > 0.0 && f < 1.0, "{w}");
+    assert!(v > v0 && v < target, "{w}");
+    let b = reached["free"]["hip_torque.b"].as_f64().unwrap();
+    assert!(b.abs() <= 0.01, "{w}");
     // The torque solved for the target, the slope searched for the margin: the velocity
     // stays, the margin is no worse than the target solve's alone.
     let free = "hip_torque.b=-1:1,walker.slope=0.03:0.09";

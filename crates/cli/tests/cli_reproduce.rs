@@ -1,6 +1,6 @@
 //! `biped reproduce --quick` runs end to end from the embedded presets and writes the report
-//! (with the table that sets the paper's claims beside ours), the figures as PNG and SVG and
-//! an animation per gait.
+//! (with the table that sets the paper's claims beside ours, in rows of readable length, and
+//! the prose of its reasons), the figures as PNG and SVG and an animation per gait.
 
 use std::process::Command;
 
@@ -27,7 +27,21 @@ fn quick_reproduction_writes_report_figures_and_animations() {
         assert!(dir.join(format!("hip_gait{n}.svg")).exists());
         assert!(dir.join(format!("anim_gait{n}.svg")).exists());
     }
+    // The reasons behind the verdicts are prose after the table, with the heel-strike
+    // sectors computed and drawn in the run; every table row stays readable.
+    assert!(report.contains("## Why gaits 1-4 are not found here"));
+    assert!(report.contains("rigid arriving ankle, foot pitch"));
+    assert!(report.contains("![heel-strike sectors](heel_sectors.png)"));
+    let widest = report
+        .lines()
+        .filter(|l| l.starts_with('|'))
+        .map(str::len)
+        .max()
+        .unwrap_or(0);
+    assert!(widest <= 600, "a table row of {widest} characters");
     for f in [
+        "heel_sectors.png",
+        "heel_sectors.svg",
         "fig27_step_length.png",
         "fig28_velocity.png",
         "fig29_specific_resistance.png",

@@ -125,13 +125,16 @@ pub struct FootTrace {
     pub samples: Vec<Sample>,
 }
 
+/// The step lengths (l) of [`ToeRule::critical`].
+pub const TOE_RULE_STEPS: [f64; 2] = [0.4, 0.8];
+
 /// The numbers behind the verdict on the gaits whose foot-strike L must keep the trailing
 /// toe (gaits 2 and 4): where L stops keeping it ([`crate::toe_rule`]), and where the
 /// trailing foot of the gait found at gait 4's preset is at its heel-strike G.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ToeRule {
     /// The steepest trailing-foot angle (rad, negative: heel up) at which L keeps the toe, at
-    /// a step of 0.4 l and of 0.8 l.
+    /// each step of [`TOE_RULE_STEPS`].
     pub critical: [Option<f64>; 2],
     /// The trailing foot's angle (rad) and rate (rad/s) at the heel-strike G (the first
     /// sample of phase I, sampled every 1e-4 s) of gait 4's preset, from its fixed point.
@@ -356,7 +359,7 @@ fn toe_rule(runs: &[GaitRun]) -> ToeRule {
         };
     };
     let walker = biped_model::Walker::new(run.config.walker.clone()).ok();
-    let critical = [0.4, 0.8].map(|a2| {
+    let critical = TOE_RULE_STEPS.map(|a2| {
         walker
             .as_ref()
             .and_then(|w| crate::toe_rule::critical_angle(w, a2))

@@ -634,3 +634,36 @@ fn the_best_margin_search_with_a_velocity_target_keeps_the_velocity() {
         ));
     }
 }
+
+#[test]
+fn a_march_stops_at_the_edge_of_its_bounds() {
+    use contact_phases::PaperLabel;
+    use gait_search::imposed::{march_targets, Target, TargetMarchEnd, TargetMarchOptions};
+    // The compass gait 15% faster needs about -0.31 N m of hip torque (the test above); held
+    // within +/-0.1 N m the march stops on an orbit inside the bounds, near their edge.
+    let Case {
+        mut model, guess, ..
+    } = case("compass-gait");
+    let sol = solve_imposed(&mut model, &guess, &ShootingOptions::default()).unwrap();
+    let v0 = model.target_value(&sol.orbit, Target::Velocity).unwrap();
+    let sim = model.simulator().clone();
+    let spec = model.spec().clone();
+    let mut fast = ImposedWalker::new(sim, spec, vec![PaperLabel::B]);
+    let mut start = sol.orbit.clone();
+    start.p = vec![fast.simulator().config().hip_torque.b];
+    let opts = TargetMarchOptions {
+        bounds: vec![(-0.1, 0.1)],
+        ..TargetMarchOptions::default()
+    };
+    let m = march_targets(&mut fast, &start, &[(Target::Velocity, 1.15 * v0)], &opts).unwrap();
+    eprintln!(
+        "{:?} at {:.4} after {} solves, torque {:.5}",
+        m.end, m.reached, m.solves, m.orbit.p[0]
+    );
+    assert_eq!(m.end, TargetMarchEnd::Bounds(0));
+    assert!(m.reached > 0.0 && m.reached < 1.0);
+    let b = m.orbit.p[0];
+    assert!((-0.1..=0.1).contains(&b) && b.abs() > 0.09, "{b}");
+    let f = gait_search::shooting::residuals(&fast, &m.orbit).unwrap();
+    assert!(f.iter().all(|r| r.abs() < 1e-9), "{f:?}");
+}

@@ -5,7 +5,8 @@
 //! start orbit's values `v0` toward the wanted `v1` along `v(s) = v0 + s (v1 - v0)`: natural
 //! parameter continuation in `s`, a secant predictor on the orbit's unknowns, the solver as
 //! corrector, the step in `s` doubled after a success and halved after a failure, down to
-//! `min_step`. Where it stops short, `reached` says how far it came and the orbit is the last
+//! `min_step`. A solve whose free parameters leave their `bounds` counts as a failure, so
+//! the march stops at the bounds' edge, not past it. Where it stops short, `reached` says how far it came and the orbit is the last
 //! one solved, with its target values.
 
 use super::{solve_imposed, ImposedError, ImposedWalker, Target};
@@ -21,6 +22,8 @@ pub struct TargetMarchOptions {
     pub min_step: f64,
     /// Orbit solves at most.
     pub budget: usize,
+    /// Bounds of the free parameters, in the order of `Orbit::p` (empty: none).
+    pub bounds: Vec<(f64, f64)>,
     /// The solver's options.
     pub shooting: ShootingOptions,
 }
@@ -32,6 +35,7 @@ impl Default for TargetMarchOptions {
             step: 1.0,
             min_step: 1.0 / 1024.0,
             budget: 200,
+            bounds: Vec::new(),
             shooting: ShootingOptions::default(),
         }
     }
@@ -44,6 +48,9 @@ pub enum TargetMarchEnd {
     Reached,
     /// The step fell under `min_step`: the last solve's stop says why it failed.
     Stuck(String),
+    /// The step fell under `min_step`, the last solve taking the free parameter of this index
+    /// (into `Orbit::p`) out of its bounds.
+    Bounds(usize),
     /// The budget of solves was spent.
     Budget,
 }
@@ -87,13 +94,13 @@ pub fn march_targets(
     let (mut prev, mut last) = (None::<(f64, Orbit)>, (0.0, start.clone()));
     let mut ds = opts.step.clamp(opts.min_step.max(f64::MIN_POSITIVE), 1.0);
     let mut solves = 0usize;
-    let mut why = String::new();
+    let mut why = TargetMarchEnd::Stuck(String::new());
     let end = loop {
         if last.0 >= 1.0 {
             break TargetMarchEnd::Reached;
         }
         if ds < opts.min_step {
-            break TargetMarchEnd::Stuck(why);
+            break why;
         }
         if solves >= opts.budget {
             break TargetMarchEnd::Budget;
@@ -106,19 +113,23 @@ pub fn march_targets(
         model.set_targets(at(s));
         solves += 1;
         match solve_imposed(model, &guess, &opts.shooting) {
+            Ok(sol) if sol.converged() && outside(&sol.orbit.p, &opts.bounds).is_some() => {
+                why = TargetMarchEnd::Bounds(outside(&sol.orbit.p, &opts.bounds).unwrap_or(0));
+                ds *= 0.5;
+            }
             Ok(sol) if sol.converged() => {
                 prev = Some(std::mem::replace(&mut last, (s, sol.orbit)));
                 ds *= 2.0;
             }
             Ok(sol) => {
-                why = match sol.stop {
+                why = TargetMarchEnd::Stuck(match sol.stop {
                     ShootingStop::Collapsed { segment } => format!("segment {segment} collapsed"),
                     other => format!("{other:?}"),
-                };
+                });
                 ds *= 0.5;
             }
             Err(e) => {
-                why = e.to_string();
+                why = TargetMarchEnd::Stuck(e.to_string());
                 ds *= 0.5;
             }
         }
@@ -132,4 +143,11 @@ pub fn march_targets(
         solves,
         end,
     })
+}
+
+/// The first parameter outside its bounds, if any (no bounds: none).
+fn outside(p: &[f64], bounds: &[(f64, f64)]) -> Option<usize> {
+    p.iter()
+        .zip(bounds)
+        .position(|(v, (lo, hi))| !(*lo..=*hi).contains(v))
 }
