@@ -46,6 +46,12 @@ pub struct AtlasArgs {
     /// command): compute only the missing rows.
     #[arg(long)]
     resume: bool,
+    /// Follow the configuration's gait over the grid instead: from the node nearest its own
+    /// values, each node by Newton from a solved neighbour's fixed point, the nodes the
+    /// branch does not reach marked so (`gait_search::branch_atlas`; two axes; not sharded
+    /// or resumed).
+    #[arg(long, conflicts_with_all = ["shard", "resume"])]
+    branch: bool,
     /// Output directory.
     #[arg(long, default_value = "out/atlas")]
     out: PathBuf,
@@ -176,6 +182,9 @@ pub(crate) fn run_atlas_with<F: MapFactory + std::fmt::Debug>(
         settle_steps: args.settle,
     };
     gait_search::atlas::check_atlas(&base, &spec).map_err(user)?;
+    if args.branch {
+        return branch_run(args, name, base, label, &spec);
+    }
     let rows = spec.axes[0].values.len();
     let cols = spec.axes.get(1).map_or(1, |a| a.values.len());
     let total = (0..rows).filter(|&i| sh.is_none_or(|s| s.owns(i))).count() * cols;
@@ -212,6 +221,47 @@ pub(crate) fn run_atlas_with<F: MapFactory + std::fmt::Debug>(
         atlas_picture(&atlas, &args.out.join(name), &label)?;
     }
     finish_checkpoint(&args.out, name, &partial)?;
+    summarize_atlas(&atlas, &args.out, name, args.json)
+}
+
+/// `--branch`: the configuration's gait followed over the grid (no checkpoint: a wave's
+/// nodes depend on the waves before it).
+fn branch_run<F: MapFactory + std::fmt::Debug>(
+    args: &AtlasArgs,
+    name: &str,
+    base: WalkerConfig,
+    label: String,
+    spec: &AtlasSpec<F>,
+) -> Result<String, UserError> {
+    if spec.axes.len() != 2 {
+        return Err(UserError(
+            "--branch follows a gait over two axes: give --a and --b".into(),
+        ));
+    }
+    let total = spec.axes[0].values.len() * spec.axes[1].values.len();
+    let pb = progress_bar(total, name);
+    let tick = |k: usize| {
+        if let Some(p) = &pb {
+            p.set_position(k as u64);
+        }
+    };
+    let start = base.start.z.clone();
+    let mut atlas =
+        gait_search::branch_atlas::branch_atlas(&base, &start, spec, &tick).map_err(user)?;
+    if let Some(p) = pb {
+        p.finish_and_clear();
+    }
+    atlas.provenance = Some(Provenance {
+        kind: name.into(),
+        spec: fingerprint(&format!("{name} branch\n{base:?}\n{spec:?}")),
+        title: label.clone(),
+    });
+    grid_io::write(&atlas, &args.out, name)?;
+    atlas_picture(
+        &atlas,
+        &args.out.join(name),
+        &format!("{label}: its branch"),
+    )?;
     summarize_atlas(&atlas, &args.out, name, args.json)
 }
 

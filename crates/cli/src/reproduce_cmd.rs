@@ -26,6 +26,9 @@ pub struct ReproduceArgs {
     /// Grid points per axis of the K_a x K_b atlas (1 ..= 1000).
     #[arg(long, default_value_t = 6, value_parser = crate::check::axis_points)]
     atlas_n: usize,
+    /// Grid points per axis of each gait's branch over K_a x K_b (1 ..= 1000).
+    #[arg(long, default_value_t = 41, value_parser = crate::check::axis_points)]
+    branch_n: usize,
     /// Grid points per axis of each basin (1 ..= 1000).
     #[arg(long, default_value_t = 13, value_parser = crate::check::axis_points)]
     basin_n: usize,
@@ -33,7 +36,7 @@ pub struct ReproduceArgs {
     #[arg(long, default_value_t = 8, value_parser = crate::check::steps)]
     basin_steps: usize,
     /// Quick run: no atlas, 7 x 7 basins (for a first look); not with --atlas-n or --basin-n.
-    #[arg(long, conflicts_with_all = ["atlas_n", "basin_n"])]
+    #[arg(long, conflicts_with_all = ["atlas_n", "basin_n", "branch_n"])]
     quick: bool,
     /// Leave out the survey of the five imposed sequences (`biped survey`, a few minutes; never
     /// run with --quick).
@@ -67,8 +70,14 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<String, UserError> {
     let t0 = Instant::now();
     let out = &args.out;
     crate::check::out_dir("--out", out)?;
-    let study = Study::paper(args.basin_n, args.basin_steps, args.atlas_n, args.quick)
-        .map_err(|e| UserError(e.to_string()))?;
+    let study = Study::paper(
+        args.basin_n,
+        args.basin_steps,
+        args.atlas_n,
+        args.branch_n,
+        args.quick,
+    )
+    .map_err(|e| UserError(e.to_string()))?;
     let progress = |msg: &str| log(&format!("[{:>5.1}s] {msg}", t0.elapsed().as_secs_f64()));
     let res = study.run(&progress).map_err(|e| UserError(e.to_string()))?;
     // 1. The five gaits: stick figures, hip tracks, animations.
@@ -136,10 +145,19 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<String, UserError> {
         .save(&out.join("fig15_velocity_vs_stiffness"))?;
     }
     foot_figures(&res.feet, out)?;
-    // 4. The atlases.
+    // 4. The atlases, and each gait's branch.
     for (name, a) in &res.atlases {
         grid_io::write(a, out, name)?;
         atlas_picture(a, &out.join(name), &format!("K_a x K_b ({name})"))?;
+    }
+    for (n, a) in &res.gait_branches {
+        let name = format!("branch_gait{n}");
+        grid_io::write(a, out, &name)?;
+        atlas_picture(
+            a,
+            &out.join(&name),
+            &format!("the gait{n} preset's gait continued over K_a x K_b"),
+        )?;
     }
     // 5. Per-gait comparison (Figs. 27-29).
     comparison_figures(&res.runs, out)?;
@@ -533,6 +551,13 @@ fn report(res: &StudyResult, ev: &Evidence, seconds: f64) -> String {
         };
         wln!(r, "| gait 3 where K_a, K_b close and large; 4, 5 where K_b/K_a large | section 4.1 | {name} ({ranges}, {} points): {found} | {verdict} |", a.points.len());
     }
+    for (n, a) in &res.gait_branches {
+        let (ours, verdict) = branch_summary(a, *n, runs);
+        wln!(
+            r,
+            "| gait 5 where K_b/K_a is large (section 4.1) | section 4.1 | {ours} | {verdict} |"
+        );
+    }
     let (m_lo, m_hi) = mass
         .iter()
         .flat_map(|b| b.points.iter().map(|p| p.p))
@@ -548,6 +573,64 @@ fn report(res: &StudyResult, ev: &Evidence, seconds: f64) -> String {
         "| total mass M (the paper leaves it open) | - | 10 kg by default (MODEL.md 1); the prototype gait exists for M in [{m_lo:.2}, {m_hi:.2}] kg (torques, stiffness fixed); the `gait5` preset has M = {gait5_mass} kg | partly calibrated: gait 5 at the paper's stiffness needs the lighter walker, and not at the paper's velocity |"
     );
     why_not_found(&mut r, ev, toe);
+    if !res.gait_branches.is_empty() {
+        wln!(
+            r,
+            "\n## Where the gaits exist: their branches over K_a x K_b\n"
+        );
+        wln!(r, "Each preset that walks its own gait is continued over K_a x K_b: from the grid node nearest the preset's stiffness, each node by Newton from a solved neighbour's fixed point, wave by wave (`gait_search::branch_atlas`, `biped atlas --branch`). A node the branch does not reach is one where Newton failed from every solved neighbour, or one beyond those: the gait may end there, or need a finer grid to follow.\n");
+        let without: Vec<String> = runs
+            .iter()
+            .filter(|r| !res.gait_branches.iter().any(|(n, _)| *n == r.n))
+            .map(|r| format!("gait{}", r.n))
+            .collect();
+        if !without.is_empty() {
+            wln!(
+                r,
+                "No branch from {}: those presets do not walk their own gait.\n",
+                without.join(", ")
+            );
+        }
+        for (n, a) in &res.gait_branches {
+            let (ours, _) = branch_summary(a, *n, runs);
+            wln!(
+                r,
+                "- {ours}.\n\n![branch of gait {n}](branch_gait{n}.png)\n"
+            );
+        }
+        // Multistability needs two branches of one walker (the same configuration but for
+        // the axes): say whether the run has any.
+        let same_walker = |x: usize, y: usize| {
+            let cfg = |k: usize| {
+                runs.iter().find(|r| r.n == k).map(|r| {
+                    let mut c = r.config.clone();
+                    c.walker.ankle.k_a = 0.0;
+                    c.walker.ankle.k_b = 0.0;
+                    c.start.z.clear();
+                    c.description.clear();
+                    c
+                })
+            };
+            cfg(x).is_some() && cfg(x) == cfg(y)
+        };
+        let mut pairs = Vec::new();
+        for (k, (x, ax)) in res.gait_branches.iter().enumerate() {
+            for (y, ay) in &res.gait_branches[k + 1..] {
+                if same_walker(*x, *y) {
+                    let o = gait_search::branch_atlas::overlap(ax, ay).unwrap_or_default();
+                    pairs.push(format!(
+                        "gaits {x} and {y}: {} nodes with both stable",
+                        o.len()
+                    ));
+                }
+            }
+        }
+        if pairs.is_empty() {
+            wln!(r, "Multistability: no two branches of one walker in this run, so no overlap to show.\n");
+        } else {
+            wln!(r, "Multistability: {}.\n", pairs.join("; "));
+        }
+    }
     wln!(
         r,
         "\n## Stiffness study (paper section 4.1, Figs. 11, 13-15)\n"
@@ -609,6 +692,53 @@ fn report(res: &StudyResult, ev: &Evidence, seconds: f64) -> String {
         .replace("\n## ", "\n### ");
     wln!(r, "{}", log.trim_end());
     r
+}
+
+/// A gait's branch over `K_a x K_b` in a few words: where it is stable, and the verdict on
+/// the paper's "gait 5 where K_b / K_a is large".
+fn branch_summary(a: &gait_search::atlas::Atlas, n: usize, runs: &[GaitRun]) -> (String, String) {
+    let mass = runs
+        .iter()
+        .find(|r| r.n == n)
+        .map_or(f64::NAN, |r| r.config.walker.total_mass);
+    let stable: Vec<_> = a.points.iter().filter(|p| p.found && p.stable).collect();
+    let found = a.points.iter().filter(|p| p.found).count();
+    if stable.is_empty() {
+        return (
+            format!(
+                "the gait{n} branch (M = {mass} kg): no stable node of {}",
+                a.points.len()
+            ),
+            "differs".into(),
+        );
+    }
+    let range = |f: &dyn Fn(&&gait_search::atlas::AtlasPoint) -> f64| {
+        stable
+            .iter()
+            .map(f)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+                (lo.min(v), hi.max(v))
+            })
+    };
+    let (a0, a1) = range(&|p| p.a);
+    let (b0, b1) = range(&|p| p.b);
+    let (q0, q1) = range(&|p| p.b / p.a);
+    let mut gaits: Vec<&str> = stable.iter().map(|p| p.gait.as_str()).collect();
+    gaits.sort_unstable();
+    gaits.dedup();
+    let ours = format!(
+        "the gait{n} branch (M = {mass} kg): {} stable of {found} nodes reached ({} on the grid), gait {}, K_a in [{a0}, {a1}], K_b in [{b0}, {b1}], K_b/K_a {q0:.2} to {q1:.2}",
+        stable.len(),
+        a.points.len(),
+        gaits.join(", ")
+    );
+    let verdict = if q0 >= 1.0 {
+        "partly: stable only where K_b >= K_a, but in a narrow band of K_a; [map](#where-the-gaits-exist-their-branches-over-k_a-x-k_b)".to_string()
+    } else {
+        "differs: also where K_b < K_a; [map](#where-the-gaits-exist-their-branches-over-k_a-x-k_b)"
+            .to_string()
+    };
+    (ours, verdict)
 }
 
 /// The prose behind the table's verdicts on gaits 1-5, from the evidence computed in this run.

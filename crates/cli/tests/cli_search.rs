@@ -251,3 +251,43 @@ fn continue_on_the_reduced_compass_path_agrees_with_the_general_engine() {
         "{err}"
     );
 }
+
+#[test]
+fn atlas_branch_follows_the_gait_and_refuses_what_it_cannot_do() {
+    let dir = tmp("atlas-branch");
+    let d = dir.to_str().unwrap();
+    let (code, out, err) = biped(&[
+        "atlas",
+        "--model",
+        "compass-gait",
+        "--branch",
+        "--a",
+        "slope=-0.01:0.08:10",
+        "--b",
+        "walker.hip_mass=0.3:0.7:5",
+        "--out",
+        d,
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["points"], 50);
+    let found = v["found"].as_u64().unwrap();
+    assert!((30..50).contains(&found), "{v}");
+    // The CSV says how each node was found: the start, or from a neighbour.
+    let csv = std::fs::read_to_string(dir.join("atlas.csv")).unwrap();
+    assert_eq!(csv.lines().filter(|l| l.ends_with(",start")).count(), 1);
+    assert!(csv
+        .lines()
+        .any(|l| l.ends_with(",row above") || l.ends_with(",row below")));
+    assert!(dir.join("atlas.png").exists());
+    // One axis, or shards: refused.
+    for extra in [vec!["--b", "none"], vec!["--shard", "1/2"]] {
+        let mut args = vec!["atlas", "--model", "compass-gait", "--branch", "--out", d];
+        args.extend(extra);
+        let (code, _, err) = biped(&args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(err.contains("--branch"), "{err}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -63,6 +63,7 @@
 pub mod actuation;
 pub mod atlas;
 pub mod basin;
+pub mod branch_atlas;
 pub mod checkpoint;
 pub mod compass;
 pub mod continuation;

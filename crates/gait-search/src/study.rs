@@ -50,6 +50,9 @@ pub struct Study {
     pub atlas_n: usize,
     /// The atlases.
     pub atlases: Vec<AtlasPlan>,
+    /// Grid points per axis of each gait's branch over `K_a x K_b` in [10, 110] N m/rad
+    /// ([`crate::branch_atlas`], from each preset that walks its own gait; 0: none).
+    pub branch_n: usize,
     /// The `K_a` at which the foot figures sample the stiffness branch.
     pub foot_k_a: Vec<f64>,
     /// The prototype preset (the mass study's start).
@@ -59,11 +62,12 @@ pub struct Study {
 impl Study {
     /// The study of the paper's section 4 on the embedded presets: basins of `basin_n` points
     /// per axis (7 if `quick`) iterated `basin_steps` steps, atlases of `atlas_n` points per
-    /// axis (none if `quick` or 0).
+    /// axis and gait branches of `branch_n` (none if `quick` or 0).
     pub fn paper(
         basin_n: usize,
         basin_steps: usize,
         atlas_n: usize,
+        branch_n: usize,
         quick: bool,
     ) -> Result<Study, contact_phases::PhaseError> {
         let gaits = (1..=5)
@@ -74,6 +78,7 @@ impl Study {
             basin_n: if quick { 7 } else { basin_n },
             basin_steps,
             atlas_n: if quick { 0 } else { atlas_n },
+            branch_n: if quick { 0 } else { branch_n },
             atlases: vec![
                 AtlasPlan {
                     name: "atlas",
@@ -154,6 +159,8 @@ pub struct StudyResult {
     pub feet: Vec<FootTrace>,
     /// The atlases computed, by name.
     pub atlases: Vec<(String, Atlas)>,
+    /// Each gait's branch over `K_a x K_b`: the preset's gait number and its atlas.
+    pub gait_branches: Vec<(usize, Atlas)>,
     /// Their base configuration.
     pub atlas_base: WalkerConfig,
     /// The mass branches (up, then down).
@@ -278,6 +285,42 @@ impl Study {
                 atlases.push((plan.name.to_string(), a));
             }
         }
+        let mut gait_branches = Vec::new();
+        if self.branch_n > 0 {
+            for run in &runs {
+                let Ok(s) = &run.summary else { continue };
+                if s.gait != Some(run.n as u8) {
+                    continue;
+                }
+                let n = self.branch_n;
+                progress(&format!(
+                    "gait {}'s branch over K_a x K_b, {n} x {n} in [10, 110]",
+                    run.n
+                ));
+                let spec = AtlasSpec {
+                    axes: vec![
+                        Axis {
+                            path: "ankle.k_a".into(),
+                            values: linspace(10.0, 110.0, n),
+                        },
+                        Axis {
+                            path: "ankle.k_b".into(),
+                            values: linspace(10.0, 110.0, n),
+                        },
+                    ],
+                    ties: vec![],
+                    newton: NewtonOptions {
+                        tol: 1e-9,
+                        max_iterations: 12,
+                        ..Default::default()
+                    },
+                    map: tolerances(1e-10),
+                    settle_steps: 0,
+                };
+                let a = crate::branch_atlas::branch_atlas(&run.config, &s.z, &spec, &|_| {})?;
+                gait_branches.push((run.n, a));
+            }
+        }
         progress("mass sensitivity: continuation of the prototype gait in M");
         let mass = self.mass_study();
         let toe_rule = toe_rule(&runs);
@@ -288,6 +331,7 @@ impl Study {
             critical,
             feet,
             atlases,
+            gait_branches,
             atlas_base,
             mass,
         })
