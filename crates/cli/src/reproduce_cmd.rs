@@ -635,6 +635,12 @@ fn report(res: &StudyResult, ev: &Evidence, seconds: f64) -> String {
         r,
         "\n## Stiffness study (paper section 4.1, Figs. 11, 13-15)\n"
     );
+    if let Some(ls) = &res.line_start {
+        match ls.moved_from_k_b {
+            Some(kb) => wln!(r, "No gait-1 or gait-2 preset has a fixed point on the line K_b = 1.8 K_a, so the branch below is not the paper's gait 1 -> 2 one: it is the gait{} preset's gait (gait {} there), moved onto the line in K_b from {kb} to {} at K_a = {}, then continued along it both ways. Figs. 11 and 13-15 are drawn from it.\n", ls.preset, ls.gait, 1.8 * ls.k_a, ls.k_a),
+            None => wln!(r, "The branch starts from the gait{} preset (gait {} at K_a = {}), on the line.\n", ls.preset, ls.gait, ls.k_a),
+        }
+    }
     for b in branches {
         let first = b.points.first().map_or(f64::NAN, |p| p.p);
         let last = b.points.last().map_or(f64::NAN, |p| p.p);
@@ -649,6 +655,9 @@ fn report(res: &StudyResult, ev: &Evidence, seconds: f64) -> String {
             r,
             "![Fig. 11](fig11_foot_angles.png) ![Fig. 13](fig13_trailing_heel_force.png)\n"
         );
+        if res.line_start.as_ref().is_some_and(|l| l.gait == "5") {
+            wln!(r, "Fig. 13 is a gait-1 quantity: in gait 5 the trailing foot is on its toe (E) when the heel strikes (G), so its heel force is zero there.\n");
+        }
     } else {
         wln!(
             r,

@@ -39,7 +39,16 @@ fn quick_reproduction_writes_report_figures_and_animations() {
         .max()
         .unwrap_or(0);
     assert!(widest <= 600, "a table row of {widest} characters");
+    // No gait-1 or gait-2 preset is on the line K_b = 1.8 K_a: the stiffness study moves the
+    // gait5 preset's gait onto it and draws Figs. 11, 13-15 from that branch.
+    assert!(
+        report.contains("preset's gait (gait 5 there), moved onto the line in K_b"),
+        "stiffness study start"
+    );
     for f in [
+        "fig14_specific_resistance_vs_stiffness.png",
+        "fig15_velocity_vs_stiffness.png",
+        "fig11_foot_angles.png",
         "heel_sectors.png",
         "heel_sectors.svg",
         "fig27_step_length.png",

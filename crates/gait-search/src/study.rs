@@ -153,6 +153,8 @@ pub struct StudyResult {
     pub runs: Vec<GaitRun>,
     /// The stiffness branches (up, then down).
     pub branches: Vec<Branch>,
+    /// Where they start on the line `K_b = 1.8 K_a`.
+    pub line_start: Option<LineStart>,
     /// The first change between gaits 1 and 2 on them: `(K_a, from, to)`.
     pub critical: Option<(f64, String, String)>,
     /// The foot traces along the branches.
@@ -240,13 +242,13 @@ impl Study {
             r.basin = compute_basin(&map, &s.z, &spec, None, &|_| {}).ok();
         }
         progress("stiffness study: continuation in K_a (K_b = 1.8 K_a)");
-        let branches = stiffness_study(&runs);
+        let (branches, line_start) = stiffness_study(&runs);
         let critical = branches
             .iter()
             .flat_map(|b| b.gait_changes.iter())
             .find(|(_, a, b)| a == "1" && b == "2" || a == "2" && b == "1")
             .map(|(p, a, b)| (*p, a.clone(), b.clone()));
-        let feet = self.foot_traces(&runs, &branches);
+        let feet = self.foot_traces(&runs, &branches, line_start.as_ref());
         let atlas_base = atlas_base(&runs);
         let mut atlases = Vec::new();
         if self.atlas_n > 0 {
@@ -328,6 +330,7 @@ impl Study {
             toe_rule,
             runs,
             branches,
+            line_start,
             critical,
             feet,
             atlases,
@@ -338,9 +341,15 @@ impl Study {
     }
 
     /// One step along the stiffness branch at each of [`Study::foot_k_a`] (the branch point
-    /// nearest, within 3 N m/rad), from gait 1's preset (else the first).
-    fn foot_traces(&self, runs: &[GaitRun], branches: &[Branch]) -> Vec<FootTrace> {
-        let Some(run) = runs.iter().find(|r| r.n == 1).or(runs.first()) else {
+    /// nearest, within 3 N m/rad), from the preset the branch starts from (else gait 1's, else the first).
+    fn foot_traces(
+        &self,
+        runs: &[GaitRun],
+        branches: &[Branch],
+        start: Option<&LineStart>,
+    ) -> Vec<FootTrace> {
+        let from = start.map_or(1, |s| s.preset);
+        let Some(run) = runs.iter().find(|r| r.n == from).or(runs.first()) else {
             return vec![];
         };
         let mut out = Vec::new();
@@ -423,21 +432,14 @@ fn toe_rule(runs: &[GaitRun]) -> ToeRule {
     }
 }
 
-fn stiffness_study(runs: &[GaitRun]) -> Vec<Branch> {
-    // A start on the tie line K_b = 1.8 K_a: a gait-1 or gait-2 preset with a fixed point.
-    let on_line = |r: &&GaitRun| {
-        let a = &r.config.walker.ankle;
-        r.summary.is_ok() && (a.k_b - 1.8 * a.k_a).abs() < 1e-9 * a.k_b.max(1.0)
+fn stiffness_study(runs: &[GaitRun]) -> (Vec<Branch>, Option<LineStart>) {
+    let Some((base, z, start)) = line_start(runs) else {
+        return (vec![], None);
     };
-    let Some(start) = runs.iter().filter(on_line).min_by_key(|r| r.n) else {
-        return vec![];
-    };
-    let Ok(s) = &start.summary else { return vec![] };
-    let mut base = start.config.clone();
-    base.start.z = s.z.clone();
     let Ok(tie) = Tie::parse("ankle.k_b = 1.8 * ankle.k_a") else {
-        return vec![];
+        return (vec![], None);
     };
+    let s_z = z;
     let mut branches = Vec::new();
     for to in [70.0, 10.0] {
         let spec = ContinuationSpec {
@@ -454,11 +456,82 @@ fn stiffness_study(runs: &[GaitRun]) -> Vec<Branch> {
             },
             map: tolerances(1e-10),
         };
-        if let Ok(b) = continue_branch(&base, &s.z, &spec, &|_| {}) {
+        if let Ok(b) = continue_branch(&base, &s_z, &spec, &|_| {}) {
             branches.push(b);
         }
     }
-    branches
+    (branches, Some(start))
+}
+
+/// Where the stiffness study's branch starts on the line `K_b = 1.8 K_a`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LineStart {
+    /// The preset it comes from, 1..5.
+    pub preset: usize,
+    /// Its gait there.
+    pub gait: String,
+    /// `K_a` on the line, N m/rad.
+    pub k_a: f64,
+    /// The preset's own `K_b` when it was moved onto the line in `K_b` (`None`: it is on the
+    /// line already).
+    pub moved_from_k_b: Option<f64>,
+}
+
+/// The start on the tie line `K_b = 1.8 K_a`: a gait-1 or gait-2 preset with a fixed point on
+/// it; else the first preset that walks its own gait, continued in `K_b` at its `K_a` onto
+/// the line (if that continuation reaches it).
+fn line_start(runs: &[GaitRun]) -> Option<(WalkerConfig, Vec<f64>, LineStart)> {
+    let on_line = |r: &&GaitRun| {
+        let a = &r.config.walker.ankle;
+        r.summary.is_ok() && (a.k_b - 1.8 * a.k_a).abs() < 1e-9 * a.k_b.max(1.0)
+    };
+    if let Some(start) = runs.iter().filter(on_line).min_by_key(|r| r.n) {
+        let s = start.summary.as_ref().ok()?;
+        let mut base = start.config.clone();
+        base.start.z = s.z.clone();
+        let ls = LineStart {
+            preset: start.n,
+            gait: s.gait_name.clone(),
+            k_a: base.walker.ankle.k_a,
+            moved_from_k_b: None,
+        };
+        return Some((base, s.z.clone(), ls));
+    }
+    let run = runs
+        .iter()
+        .find(|r| matches!(&r.summary, Ok(s) if s.gait == Some(r.n as u8)))?;
+    let s = run.summary.as_ref().ok()?;
+    let (k_a, k_b) = (run.config.walker.ankle.k_a, run.config.walker.ankle.k_b);
+    let target = 1.8 * k_a;
+    let spec = ContinuationSpec {
+        param: "ankle.k_b".into(),
+        ties: vec![],
+        to: target,
+        step: 1.0,
+        min_step: 0.01,
+        max_step: 4.0,
+        max_points: 200,
+        newton: NewtonOptions {
+            tol: 1e-9,
+            ..Default::default()
+        },
+        map: tolerances(1e-10),
+    };
+    let b = continue_branch(&run.config, &s.z, &spec, &|_| {}).ok()?;
+    let last = b.points.last()?;
+    if (last.p - target).abs() > 1e-9 * target.max(1.0) {
+        return None;
+    }
+    let mut base = run.config.clone();
+    base.walker.ankle.k_b = target;
+    base.start.z = last.z.clone();
+    let ls = LineStart {
+        preset: run.n,
+        gait: last.gait.clone(),
+        k_a,
+        moved_from_k_b: Some(k_b),
+    };
+    Some((base, last.z.clone(), ls))
 }
 
 /// The configuration the atlases start from: the first preset with a fixed point, started
