@@ -150,7 +150,14 @@ pub enum AtlasError {
     Merge(#[from] MergeError),
 }
 
-fn none_point(index: usize, i: usize, j: usize, a: f64, b: f64, note: String) -> AtlasPoint {
+pub(crate) fn none_point(
+    index: usize,
+    i: usize,
+    j: usize,
+    a: f64,
+    b: f64,
+    note: String,
+) -> AtlasPoint {
     AtlasPoint {
         index,
         i,
@@ -170,7 +177,7 @@ fn none_point(index: usize, i: usize, j: usize, a: f64, b: f64, note: String) ->
     }
 }
 
-fn found_point(
+pub(crate) fn found_point(
     index: usize,
     i: usize,
     j: usize,

@@ -20,7 +20,9 @@
 use contact_phases::WalkerConfig;
 use rayon::prelude::*;
 
-use crate::atlas::{check_atlas, Atlas, AtlasError, AtlasPoint, AtlasSpec};
+use crate::atlas::{
+    check_atlas, found_point, none_point, Atlas, AtlasError, AtlasPoint, AtlasSpec,
+};
 use crate::continuation::{branch_point, solve_at};
 use crate::factory::MapFactory;
 use crate::params::set_with_ties;
@@ -28,7 +30,7 @@ use crate::params::set_with_ties;
 /// A node's seeds: how each was found (which neighbour) and its fixed point.
 type Seeds = Vec<(String, Vec<f64>)>;
 
-/// What a node of the grid holds.
+/// What a node of the grid holds: its gait, or why it has none.
 fn node_point(
     (i, j, cols): (usize, usize, usize),
     (a, b): (f64, f64),
@@ -36,40 +38,8 @@ fn node_point(
     note: String,
 ) -> AtlasPoint {
     match found {
-        Some((bp, how)) => AtlasPoint {
-            index: i * cols + j,
-            i,
-            j,
-            a,
-            b,
-            found: true,
-            gait: bp.gait,
-            stable: bp.stable,
-            max_multiplier: bp.max_multiplier,
-            velocity: bp.velocity,
-            specific_resistance: bp.specific_resistance.unwrap_or(0.0),
-            step_length: bp.step_length,
-            step_time: bp.step_time,
-            z: bp.z,
-            note: how,
-        },
-        None => AtlasPoint {
-            index: i * cols + j,
-            i,
-            j,
-            a,
-            b,
-            found: false,
-            gait: "none".into(),
-            stable: false,
-            max_multiplier: 0.0,
-            velocity: 0.0,
-            specific_resistance: 0.0,
-            step_length: 0.0,
-            step_time: 0.0,
-            z: vec![],
-            note,
-        },
+        Some((bp, how)) => found_point(i * cols + j, i, j, a, b, bp, &how),
+        None => none_point(i * cols + j, i, j, a, b, note),
     }
 }
 

@@ -442,25 +442,31 @@ fn stiffness_study(runs: &[GaitRun]) -> (Vec<Branch>, Option<LineStart>) {
     let s_z = z;
     let mut branches = Vec::new();
     for to in [70.0, 10.0] {
-        let spec = ContinuationSpec {
-            param: "ankle.k_a".into(),
-            ties: vec![tie.clone()],
-            to,
-            step: 1.0,
-            min_step: 0.01,
-            max_step: 4.0,
-            max_points: 200,
-            newton: NewtonOptions {
-                tol: 1e-9,
-                ..Default::default()
-            },
-            map: tolerances(1e-10),
-        };
+        let spec = stiffness_spec("ankle.k_a", vec![tie.clone()], to);
         if let Ok(b) = continue_branch(&base, &s_z, &spec, &|_| {}) {
             branches.push(b);
         }
     }
     (branches, Some(start))
+}
+
+/// A continuation in a stiffness toward `to`: steps of 1 N m/rad (0.01 to 4), 200 points at
+/// most, Newton to 1e-9, the integrator at 1e-10.
+fn stiffness_spec(param: &str, ties: Vec<Tie>, to: f64) -> ContinuationSpec {
+    ContinuationSpec {
+        param: param.into(),
+        ties,
+        to,
+        step: 1.0,
+        min_step: 0.01,
+        max_step: 4.0,
+        max_points: 200,
+        newton: NewtonOptions {
+            tol: 1e-9,
+            ..Default::default()
+        },
+        map: tolerances(1e-10),
+    }
 }
 
 /// Where the stiffness study's branch starts on the line `K_b = 1.8 K_a`.
@@ -503,20 +509,7 @@ fn line_start(runs: &[GaitRun]) -> Option<(WalkerConfig, Vec<f64>, LineStart)> {
     let s = run.summary.as_ref().ok()?;
     let (k_a, k_b) = (run.config.walker.ankle.k_a, run.config.walker.ankle.k_b);
     let target = 1.8 * k_a;
-    let spec = ContinuationSpec {
-        param: "ankle.k_b".into(),
-        ties: vec![],
-        to: target,
-        step: 1.0,
-        min_step: 0.01,
-        max_step: 4.0,
-        max_points: 200,
-        newton: NewtonOptions {
-            tol: 1e-9,
-            ..Default::default()
-        },
-        map: tolerances(1e-10),
-    };
+    let spec = stiffness_spec("ankle.k_b", vec![], target);
     let b = continue_branch(&run.config, &s.z, &spec, &|_| {}).ok()?;
     let last = b.points.last()?;
     if (last.p - target).abs() > 1e-9 * target.max(1.0) {

@@ -509,23 +509,31 @@ fn a_survey_of_a_walking_sequence_finds_its_gait() {
     }
 }
 
-#[test]
-fn a_far_velocity_target_is_reached_by_the_march_and_the_free_engine_walks_it() {
+/// The compass gait's imposed orbit, a model of it with the hip torque free, its orbit as a
+/// start for that model, and its velocity.
+fn compass_with_free_torque() -> (ImposedWalker, Orbit, f64) {
     use contact_phases::PaperLabel;
-    use gait_search::imposed::{march_targets, Target, TargetMarchEnd, TargetMarchOptions};
-    // The compass gait 15% faster, its hip torque free, from its own orbit (at 25% its swing
-    // foot scuffs the ground, and the free engine ends the step there).
+    use gait_search::imposed::Target;
     let Case {
         mut model, guess, ..
     } = case("compass-gait");
     let sol = solve_imposed(&mut model, &guess, &ShootingOptions::default()).unwrap();
     let v0 = model.target_value(&sol.orbit, Target::Velocity).unwrap();
-    let v = 1.15 * v0;
     let sim = model.simulator().clone();
     let spec = model.spec().clone();
-    let mut fast = ImposedWalker::new(sim, spec, vec![PaperLabel::B]);
+    let fast = ImposedWalker::new(sim, spec, vec![PaperLabel::B]);
     let mut start = sol.orbit.clone();
     start.p = vec![fast.simulator().config().hip_torque.b];
+    (fast, start, v0)
+}
+
+#[test]
+fn a_far_velocity_target_is_reached_by_the_march_and_the_free_engine_walks_it() {
+    use gait_search::imposed::{march_targets, Target, TargetMarchEnd, TargetMarchOptions};
+    // The compass gait 15% faster, its hip torque free, from its own orbit (at 25% its swing
+    // foot scuffs the ground, and the free engine ends the step there).
+    let (mut fast, start, v0) = compass_with_free_torque();
+    let v = 1.15 * v0;
     let opts = TargetMarchOptions::default();
     let m = march_targets(&mut fast, &start, &[(Target::Velocity, v)], &opts).unwrap();
     eprintln!(
@@ -555,20 +563,10 @@ fn a_far_velocity_target_is_reached_by_the_march_and_the_free_engine_walks_it() 
 
 #[test]
 fn a_march_that_cannot_reach_its_target_stops_at_a_solved_orbit_and_says_so() {
-    use contact_phases::PaperLabel;
     use gait_search::imposed::{march_targets, Target, TargetMarchEnd, TargetMarchOptions};
     // Ten times the compass gait's speed is not a walk: the march stops short, on an orbit
     // that solves its cycle with the targets it holds.
-    let Case {
-        mut model, guess, ..
-    } = case("compass-gait");
-    let sol = solve_imposed(&mut model, &guess, &ShootingOptions::default()).unwrap();
-    let v0 = model.target_value(&sol.orbit, Target::Velocity).unwrap();
-    let sim = model.simulator().clone();
-    let spec = model.spec().clone();
-    let mut fast = ImposedWalker::new(sim, spec, vec![PaperLabel::B]);
-    let mut start = sol.orbit.clone();
-    start.p = vec![fast.simulator().config().hip_torque.b];
+    let (mut fast, start, v0) = compass_with_free_torque();
     let opts = TargetMarchOptions {
         budget: 14,
         ..TargetMarchOptions::default()
@@ -637,20 +635,10 @@ fn the_best_margin_search_with_a_velocity_target_keeps_the_velocity() {
 
 #[test]
 fn a_march_stops_at_the_edge_of_its_bounds() {
-    use contact_phases::PaperLabel;
     use gait_search::imposed::{march_targets, Target, TargetMarchEnd, TargetMarchOptions};
     // The compass gait 15% faster needs about -0.31 N m of hip torque (the test above); held
     // within +/-0.1 N m the march stops on an orbit inside the bounds, near their edge.
-    let Case {
-        mut model, guess, ..
-    } = case("compass-gait");
-    let sol = solve_imposed(&mut model, &guess, &ShootingOptions::default()).unwrap();
-    let v0 = model.target_value(&sol.orbit, Target::Velocity).unwrap();
-    let sim = model.simulator().clone();
-    let spec = model.spec().clone();
-    let mut fast = ImposedWalker::new(sim, spec, vec![PaperLabel::B]);
-    let mut start = sol.orbit.clone();
-    start.p = vec![fast.simulator().config().hip_torque.b];
+    let (mut fast, start, v0) = compass_with_free_torque();
     let opts = TargetMarchOptions {
         bounds: vec![(-0.1, 0.1)],
         ..TargetMarchOptions::default()
