@@ -271,6 +271,13 @@ fn seek<F: MapFactory>(
     none_point(index, i, j, a, b, last_err)
 }
 
+/// The ties as an atlas records them.
+pub(crate) fn tie_texts(ties: &[Tie]) -> Vec<String> {
+    ties.iter()
+        .map(|t| format!("{} = {} * {} + {}", t.target, t.factor, t.source, t.offset))
+        .collect()
+}
+
 /// Check an atlas specification against its base configuration (1 or 2 axes of finite
 /// values, each a field of the configuration), as [`compute_atlas`] does before it starts.
 pub fn check_atlas<F>(base: &WalkerConfig, spec: &AtlasSpec<F>) -> Result<(), AtlasError> {
@@ -377,11 +384,7 @@ pub fn compute_atlas_resuming<F: MapFactory>(
     }
     Ok(Atlas {
         axes: spec.axes.clone(),
-        ties: spec
-            .ties
-            .iter()
-            .map(|t| format!("{} = {} * {} + {}", t.target, t.factor, t.source, t.offset))
-            .collect(),
+        ties: tie_texts(&spec.ties),
         shard,
         provenance: None,
         points: kept

@@ -21,7 +21,7 @@ use contact_phases::WalkerConfig;
 use rayon::prelude::*;
 
 use crate::atlas::{
-    check_atlas, found_point, none_point, Atlas, AtlasError, AtlasPoint, AtlasSpec,
+    check_atlas, found_point, none_point, tie_texts, Atlas, AtlasError, AtlasPoint, AtlasSpec,
 };
 use crate::continuation::{branch_point, solve_at};
 use crate::factory::MapFactory;
@@ -191,11 +191,7 @@ pub fn branch_atlas<F: MapFactory>(
         .collect();
     Ok(Atlas {
         axes: spec.axes.clone(),
-        ties: spec
-            .ties
-            .iter()
-            .map(|t| format!("{} = {} * {} + {}", t.target, t.factor, t.source, t.offset))
-            .collect(),
+        ties: tie_texts(&spec.ties),
         shard: None,
         provenance: None,
         points,

@@ -263,26 +263,7 @@ impl Study {
                     kb.1,
                     n = self.atlas_n
                 ));
-                let spec = AtlasSpec {
-                    axes: vec![
-                        Axis {
-                            path: "ankle.k_a".into(),
-                            values: linspace(ka.0, ka.1, self.atlas_n),
-                        },
-                        Axis {
-                            path: "ankle.k_b".into(),
-                            values: linspace(kb.0, kb.1, self.atlas_n),
-                        },
-                    ],
-                    ties: vec![],
-                    newton: NewtonOptions {
-                        tol: 1e-9,
-                        max_iterations: 12,
-                        ..Default::default()
-                    },
-                    map: tolerances(1e-10),
-                    settle_steps: 8,
-                };
+                let spec = stiffness_grid(ka, kb, self.atlas_n, 8);
                 let a = compute_atlas(&atlas_base, &spec, None, &|_| {})?;
                 atlases.push((plan.name.to_string(), a));
             }
@@ -299,26 +280,7 @@ impl Study {
                     "gait {}'s branch over K_a x K_b, {n} x {n} in [10, 110]",
                     run.n
                 ));
-                let spec = AtlasSpec {
-                    axes: vec![
-                        Axis {
-                            path: "ankle.k_a".into(),
-                            values: linspace(10.0, 110.0, n),
-                        },
-                        Axis {
-                            path: "ankle.k_b".into(),
-                            values: linspace(10.0, 110.0, n),
-                        },
-                    ],
-                    ties: vec![],
-                    newton: NewtonOptions {
-                        tol: 1e-9,
-                        max_iterations: 12,
-                        ..Default::default()
-                    },
-                    map: tolerances(1e-10),
-                    settle_steps: 0,
-                };
+                let spec = stiffness_grid((10.0, 110.0), (10.0, 110.0), n, 0);
                 let a = crate::branch_atlas::branch_atlas(&run.config, &s.z, &spec, &|_| {})?;
                 gait_branches.push((run.n, a));
             }
@@ -448,6 +410,31 @@ fn stiffness_study(runs: &[GaitRun]) -> (Vec<Branch>, Option<LineStart>) {
         }
     }
     (branches, Some(start))
+}
+
+/// A grid of `n x n` over `K_a` in `ka`, `K_b` in `kb`: Newton to 1e-9 in 12 iterations at
+/// most, the integrator at 1e-10, `settle` steps for the last seed.
+fn stiffness_grid(ka: (f64, f64), kb: (f64, f64), n: usize, settle: usize) -> AtlasSpec {
+    AtlasSpec {
+        axes: vec![
+            Axis {
+                path: "ankle.k_a".into(),
+                values: linspace(ka.0, ka.1, n),
+            },
+            Axis {
+                path: "ankle.k_b".into(),
+                values: linspace(kb.0, kb.1, n),
+            },
+        ],
+        ties: vec![],
+        newton: NewtonOptions {
+            tol: 1e-9,
+            max_iterations: 12,
+            ..Default::default()
+        },
+        map: tolerances(1e-10),
+        settle_steps: settle,
+    }
 }
 
 /// A continuation in a stiffness toward `to`: steps of 1 N m/rad (0.01 to 4), 200 points at
