@@ -60,7 +60,8 @@ pub struct GaitArgs {
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
-    /// Write a runnable configuration with the gait's torques and section state.
+    /// Write a runnable configuration with the gait's torques and section state (where a
+    /// target is not reached, those of the last orbit the march solved).
     #[arg(long)]
     out: Option<PathBuf>,
 }
@@ -150,6 +151,30 @@ fn targets(items: &[String]) -> Result<Vec<(Target, f64)>, UserError> {
         out.push((t, v));
     }
     Ok(out)
+}
+
+/// The configuration of an orbit: `cfg` with the free parameters at the orbit's values and
+/// the orbit's section state as its start; with the section state and the free values.
+#[allow(clippy::type_complexity)]
+fn orbit_config(
+    model: &ImposedWalker,
+    cfg: &WalkerConfig,
+    free: &[(String, f64, f64)],
+    orbit: &Orbit,
+) -> Result<(WalkerConfig, contact_phases::FullState, Vec<(String, f64)>), UserError> {
+    let section = model.section_state(orbit).map_err(user)?;
+    let w = model.simulator().walker().clone();
+    let (trailing, z) = section_from_state(&w, &section);
+    let mut gait_cfg = cfg.clone();
+    let values: Vec<(String, f64)> = free
+        .iter()
+        .map(|f| f.0.clone())
+        .zip(orbit.p.iter().copied())
+        .collect();
+    gait_search::params::set_many(&mut gait_cfg, &values).map_err(user)?;
+    gait_cfg.start.trailing = trailing;
+    gait_cfg.start.z = z;
+    Ok((gait_cfg, section, values))
 }
 
 /// The name `--target` takes.
@@ -372,6 +397,12 @@ pub fn gait(args: &GaitArgs) -> Result<(String, bool), UserError> {
             got.join(", "),
             m.solves
         );
+        // The last orbit reached, runnable, so a next search can start there.
+        if let Some(p) = &args.out {
+            let (c, _, _) = orbit_config(&model, &cfg, &free, &m.orbit)?;
+            let text = c.to_toml_string().map_err(user)?;
+            std::fs::write(p, text).map_err(|e| UserError(format!("{}: {e}", p.display())))?;
+        }
         if args.json {
             let reached = json!({
                 "fraction": m.reached,
@@ -413,19 +444,8 @@ pub fn gait(args: &GaitArgs) -> Result<(String, bool), UserError> {
         let m = model.margins(&sol.orbit, &mopts).map_err(user)?;
         (sol.orbit.clone(), m)
     };
-    // The gait's configuration: the torques found, the section state.
-    let section = model.section_state(&orbit).map_err(user)?;
-    let w = model.simulator().walker().clone();
-    let (trailing, z) = section_from_state(&w, &section);
-    let mut gait_cfg = cfg.clone();
-    let values: Vec<(String, f64)> = free
-        .iter()
-        .map(|f| f.0.clone())
-        .zip(orbit.p.iter().copied())
-        .collect();
-    gait_search::params::set_many(&mut gait_cfg, &values).map_err(user)?;
-    gait_cfg.start.trailing = trailing;
-    gait_cfg.start.z = z.clone();
+    let (gait_cfg, section, values) = orbit_config(&model, &cfg, &free, &orbit)?;
+    let (trailing, z) = (gait_cfg.start.trailing, gait_cfg.start.z.clone());
     let memory =
         trailing == ContactKind::Flat && z.len() == section_names(ContactKind::Flat, true).len();
     let names: Vec<String> = section_names(trailing, memory)

@@ -35,7 +35,8 @@ pub struct ReproduceArgs {
     /// Steps iterated per basin point (1 ..= 10000).
     #[arg(long, default_value_t = 8, value_parser = crate::check::steps)]
     basin_steps: usize,
-    /// Quick run: no atlas, 7 x 7 basins (for a first look); not with --atlas-n or --basin-n.
+    /// Quick run (for a first look): 7 x 7 basins; no atlas, gait branches, survey or gait-5
+    /// velocity march; not with --atlas-n, --basin-n or --branch-n.
     #[arg(long, conflicts_with_all = ["atlas_n", "basin_n", "branch_n"])]
     quick: bool,
     /// Leave out the survey of the five imposed sequences (`biped survey`, a few minutes; never

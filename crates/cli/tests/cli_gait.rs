@@ -130,6 +130,9 @@ fn a_target_keeps_the_free_bounds_and_the_margin_search_keeps_the_target() {
     // 10% faster needs a hip torque of some tenths of a N m: with the torque held within
     // +/-0.01 N m the march stops at the bounds' edge, naming the torque, and says how far
     // it came.
+    let edge =
+        std::env::temp_dir().join(format!("biped-cli-gait-edge-{}.toml", std::process::id()));
+    let edge_s = edge.to_str().unwrap();
     let (code, out, err) = biped(&[
         "gait",
         "--preset",
@@ -141,6 +144,8 @@ fn a_target_keeps_the_free_bounds_and_the_margin_search_keeps_the_target() {
         "--target",
         &t,
         "--json",
+        "--out",
+        edge_s,
     ]);
     assert_eq!(code, 1, "{out} {err}");
     let w: Value = serde_json::from_str(&out).unwrap();
@@ -159,6 +164,13 @@ fn a_target_keeps_the_free_bounds_and_the_margin_search_keeps_the_target() {
     assert!(v > v0 && v < target, "{w}");
     let b = reached["free"]["hip_torque.b"].as_f64().unwrap();
     assert!(b.abs() <= 0.01, "{w}");
+    // --out wrote that last orbit: its configuration's own orbit walks at that velocity.
+    let e = json(&["gait", "--config", edge_s, "--sequence", SEQ, "--json"]);
+    assert!(
+        (e["velocity"].as_f64().unwrap() - v).abs() < 1e-8,
+        "{e} vs {v}"
+    );
+    let _ = std::fs::remove_file(&edge);
     // The torque solved for the target, the slope searched for the margin: the velocity
     // stays, the margin is no worse than the target solve's alone.
     let free = "hip_torque.b=-1:1,walker.slope=0.03:0.09";
