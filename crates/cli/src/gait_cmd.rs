@@ -462,7 +462,7 @@ pub fn gait(args: &GaitArgs) -> Result<(String, bool), UserError> {
     if margins.margin > 0.0 {
         let fc = free_engine_check(&gait_cfg, &section, args.rtol)?;
         if let Some((seq, diff, sr)) = &fc.step {
-            check = json!({"sequence": seq, "max_state_diff": diff});
+            check = json!({"sequence": seq, "max_state_diff": diff, "failure": fc.failure});
             specific_resistance = json!(sr);
         }
         if let Some((ms, st)) = &fc.multipliers {
@@ -545,12 +545,19 @@ pub fn gait(args: &GaitArgs) -> Result<(String, bool), UserError> {
         wln!(report, "  {n:<12} {x:+.10}");
     }
     if !check.is_null() {
-        wln!(
-            report,
-            "free step  {} (section state back to {:.1e})",
-            check["sequence"].as_str().unwrap_or(""),
-            check["max_state_diff"].as_f64().unwrap_or(f64::NAN)
-        );
+        match check["failure"].as_str() {
+            Some(f) => wln!(
+                report,
+                "free step  {}  FAILED {f}: the free engine does not walk this orbit",
+                check["sequence"].as_str().unwrap_or("")
+            ),
+            None => wln!(
+                report,
+                "free step  {} (section state back to {:.1e})",
+                check["sequence"].as_str().unwrap_or(""),
+                check["max_state_diff"].as_f64().unwrap_or(f64::NAN)
+            ),
+        }
     }
     if let Some(ms) = multipliers.as_array() {
         let text: Vec<String> = ms
@@ -583,10 +590,13 @@ pub fn gait(args: &GaitArgs) -> Result<(String, bool), UserError> {
 /// The free engine at an imposed orbit's section state: the sequence it walks in one step,
 /// how far from the section state it comes back, the step's specific resistance, and the
 /// Floquet multipliers of the fixed point it converges to from there (with whether it is
-/// stable), where each could be computed.
+/// stable), where each could be computed; and why its step failed, if it did (an imposed
+/// orbit may pass a rule the margin does not check: a scuff, the fall angle).
 pub(crate) struct FreeCheck {
     /// `(sequence, max |z' - z|, specific resistance)`.
     pub step: Option<(String, f64, Option<f64>)>,
+    /// The free step's failure: `kind at t s: detail`.
+    pub failure: Option<String>,
     /// `((re, im) of each multiplier, stable)`.
     pub multipliers: Option<(Vec<(f64, f64)>, bool)>,
 }
@@ -603,7 +613,13 @@ pub(crate) fn free_engine_check(
     let (trailing, z) = section_from_state(&w, section);
     let memory =
         trailing == ContactKind::Flat && z.len() == section_names(ContactKind::Flat, true).len();
-    let step = free_sim.step(section).ok().map(|(rec, next)| {
+    let walked = free_sim.step(section).ok();
+    let failure = walked.as_ref().and_then(|(rec, _)| {
+        rec.failure
+            .as_ref()
+            .map(|f| format!("{} at {:.4} s: {}", f.kind.name(), f.t, f.detail))
+    });
+    let step = walked.map(|(rec, next)| {
         let diff = next.map_or(f64::INFINITY, |n| {
             let (_, zn) = section_from_state(&w, &n);
             zn.iter()
@@ -629,5 +645,9 @@ pub(crate) fn free_engine_check(
                 f.stable,
             )
         });
-    Ok(FreeCheck { step, multipliers })
+    Ok(FreeCheck {
+        step,
+        failure,
+        multipliers,
+    })
 }

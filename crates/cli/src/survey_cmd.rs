@@ -219,6 +219,7 @@ fn cell(g: u8, variant: Variant, mass: f64, args: &SurveyArgs) -> Result<Value, 
         if let Some((seq, diff, sr)) = fc.step {
             v["free_sequence"] = json!(seq);
             v["free_return"] = json!(diff);
+            v["free_failure"] = json!(fc.failure);
             v["specific_resistance"] = json!(sr);
         }
         if let Some((ms, stable)) = fc.multipliers {

@@ -311,3 +311,29 @@ fn continue_along_an_imposed_sequence_monitors_the_margin() {
     assert!(err.contains("--sequence"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn an_orbit_the_free_engine_does_not_walk_says_why() {
+    // The compass gait at 0.58 l/s needs a hip torque of about 7.5 N m: the imposed orbit
+    // closes with a positive margin, but its swing leg passes the fall angle (and its foot
+    // the ground), rules the margin does not check: the free engine's check says so.
+    let v = json(&[
+        "gait",
+        "--preset",
+        "compass-gait",
+        "--sequence",
+        "*[Point,Air,none] *touchdown(foot2)",
+        "--free",
+        "hip_torque.b=-20:20",
+        "--target",
+        "velocity=0.58",
+        "--json",
+    ]);
+    assert_eq!(v["converged"], true);
+    assert!(v["margin"].as_f64().unwrap() > 0.0, "{v}");
+    let failure = v["check"]["failure"].as_str().unwrap_or("");
+    assert!(failure.starts_with("fall at"), "{v}");
+    // The gait5 preset's own orbit: walked, no failure.
+    let w = json(&["gait", "--preset", "gait5", "--sequence", GAIT5, "--json"]);
+    assert!(w["check"]["failure"].is_null(), "{w}");
+}
