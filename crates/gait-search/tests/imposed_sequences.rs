@@ -581,6 +581,38 @@ fn a_march_that_cannot_reach_its_target_stops_at_a_solved_orbit_and_says_so() {
     assert!(f.iter().all(|r| r.abs() < 1e-9), "{f:?}");
     let v = fast.target_value(&m.orbit, Target::Velocity).unwrap();
     assert!((v - held).abs() < 1e-9, "{v} vs {held}");
+    // Options out of range are typed errors, not panics.
+    use gait_search::imposed::ImposedError;
+    for bad in [
+        TargetMarchOptions {
+            step: 2.0,
+            ..TargetMarchOptions::default()
+        },
+        TargetMarchOptions {
+            min_step: 0.0,
+            ..TargetMarchOptions::default()
+        },
+        TargetMarchOptions {
+            step: 0.1,
+            min_step: 0.5,
+            ..TargetMarchOptions::default()
+        },
+        TargetMarchOptions {
+            bounds: vec![(1.0, -1.0)],
+            ..TargetMarchOptions::default()
+        },
+    ] {
+        let r = march_targets(&mut fast, &start, &[(Target::Velocity, v0)], &bad);
+        assert!(
+            matches!(r, Err(ImposedError::InvalidOption { .. })),
+            "{r:?}"
+        );
+    }
+    let r = march_targets(&mut fast, &start, &[(Target::Velocity, f64::NAN)], &opts);
+    assert!(
+        matches!(r, Err(ImposedError::InvalidOption { .. })),
+        "{r:?}"
+    );
 }
 
 #[test]
@@ -620,6 +652,20 @@ fn the_best_margin_search_with_a_velocity_target_keeps_the_velocity() {
     }
     let f = gait_search::shooting::residuals(&model, &best.orbit).unwrap();
     assert!(f.iter().all(|r| r.abs() < 1e-9), "{f:?}");
+    // A reversed or infinite bound: a typed error.
+    for bounds in [
+        vec![(1.0, -1.0), (-1.0, 1.0)],
+        vec![(f64::NEG_INFINITY, 0.0), (-1.0, 1.0)],
+    ] {
+        let bad = BestMarginOptions {
+            bounds,
+            ..opts.clone()
+        };
+        assert!(matches!(
+            best_margin(&mut model, &start, &bad),
+            Err(BestMarginError::Bound { index: 0, .. })
+        ));
+    }
     // One solved parameter per target, distinct: else a typed error.
     for solved in [vec![], vec![0, 1], vec![2]] {
         let bad = BestMarginOptions {

@@ -90,6 +90,16 @@ pub enum BestMarginError {
     /// or a solved parameter leaves its bounds).
     #[error("the start does not solve with its torques held")]
     Start,
+    /// A bound whose lower end is above its upper one, or not finite.
+    #[error("bound {index}: [{lo}, {hi}] is not a finite interval")]
+    Bound {
+        /// Its index.
+        index: usize,
+        /// Its lower end.
+        lo: f64,
+        /// Its upper end.
+        hi: f64,
+    },
     /// The solved parameters do not fit the targets: one each, distinct, among the free ones.
     #[error("solved parameters {solved:?} for {targets} targets and {free} free parameters: one distinct free parameter per target is needed")]
     Solved {
@@ -141,6 +151,14 @@ pub fn best_margin(
             got: opts.bounds.len(),
             want: n,
         });
+    }
+    if let Some((index, &(lo, hi))) = opts
+        .bounds
+        .iter()
+        .enumerate()
+        .find(|(_, (lo, hi))| !(lo.is_finite() && hi.is_finite() && lo <= hi))
+    {
+        return Err(BestMarginError::Bound { index, lo, hi });
     }
     let targets = model.targets().len();
     let distinct = opts

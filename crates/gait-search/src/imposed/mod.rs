@@ -79,6 +79,16 @@ pub enum ImposedError {
         /// Why.
         reason: GuidedStop,
     },
+    /// An option out of its range (named, with the value and the range).
+    #[error("invalid option {name} = {value}: {reason}")]
+    InvalidOption {
+        /// The option.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// The range it must lie in.
+        reason: &'static str,
+    },
 }
 
 /// Why the guided flow stopped in a segment.

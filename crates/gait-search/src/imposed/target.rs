@@ -80,6 +80,31 @@ pub fn march_targets(
     targets: &[(Target, f64)],
     opts: &TargetMarchOptions,
 ) -> Result<TargetMarch, ImposedError> {
+    let bad = |name, value, reason| ImposedError::InvalidOption {
+        name,
+        value,
+        reason,
+    };
+    if !(opts.step > 0.0 && opts.step <= 1.0) {
+        return Err(bad("step", opts.step, "must lie in (0, 1]"));
+    }
+    if !(opts.min_step > 0.0 && opts.min_step <= opts.step) {
+        return Err(bad("min_step", opts.min_step, "must lie in (0, step]"));
+    }
+    for &(lo, hi) in &opts.bounds {
+        if lo.is_nan() || hi.is_nan() || lo > hi {
+            return Err(bad(
+                "bounds",
+                lo,
+                "each lower bound must not exceed its upper one",
+            ));
+        }
+    }
+    for &(_, v) in targets {
+        if !v.is_finite() {
+            return Err(bad("targets", v, "must be finite"));
+        }
+    }
     let v0: Vec<f64> = targets
         .iter()
         .map(|(t, _)| model.target_value(start, *t))
@@ -92,7 +117,7 @@ pub fn march_targets(
             .collect()
     };
     let (mut prev, mut last) = (None::<(f64, Orbit)>, (0.0, start.clone()));
-    let mut ds = opts.step.clamp(opts.min_step.max(f64::MIN_POSITIVE), 1.0);
+    let mut ds = opts.step;
     let mut solves = 0usize;
     let mut why = TargetMarchEnd::Stuck(String::new());
     let end = loop {
