@@ -58,3 +58,44 @@ fn quick_reproduction_writes_report_figures_and_animations() {
         assert!(dir.join(f).exists(), "{f}");
     }
 }
+
+#[test]
+#[ignore = "about 2.5 minutes: cargo test --release -p biped-cli --test cli_reproduce -- --ignored"]
+fn full_reproduction_computes_the_survey_the_branch_map_and_the_velocity_march() {
+    let dir = std::env::temp_dir().join(format!("biped-reproduce-full-{}", std::process::id()));
+    let out = Command::new(env!("CARGO_BIN_EXE_biped"))
+        .args(["reproduce", "--out", dir.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report = std::fs::read_to_string(dir.join("REPORT.md")).unwrap();
+    // The survey over every variant, quoted per gait in the claims table.
+    assert!(dir.join("survey.json").exists());
+    let survey: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("survey.json")).unwrap()).unwrap();
+    assert_eq!(survey.as_array().map(Vec::len), Some(105));
+    assert_eq!(
+        report.matches("imposed sequence: ").count(),
+        5,
+        "one per gait row"
+    );
+    // The gait-5 branch over K_a x K_b, drawn, with its row and section.
+    assert!(dir.join("branch_gait5.png").exists());
+    assert!(report.contains("## Where the gaits exist: their branches over K_a x K_b"));
+    assert!(report.contains("| gait 5 where K_b/K_a is large (section 4.1) |"));
+    // The velocity march toward the paper's gait-5 velocity, with the command that repeats it.
+    assert!(report.contains("walks at 0.8856 l/s | stable gait 5 |"));
+    assert!(report.contains("Computed by `biped gait --preset gait5 --sequence"));
+    let widest = report
+        .lines()
+        .filter(|l| l.starts_with('|'))
+        .map(str::len)
+        .max()
+        .unwrap_or(0);
+    assert!(widest <= 600, "a table row of {widest} characters");
+    let _ = std::fs::remove_dir_all(&dir);
+}
