@@ -11,7 +11,8 @@
 //! ```
 //!
 //! Every mode first finds the fixed point; `none` stops there, so each mode's count less
-//! `none`'s is the cost of that one operation. The criterion benchmark of the same operations
+//! `none`'s is the cost of that one operation. A third argument `z1,z2,..` (the fixed point
+//! as `none` prints it) skips that search, for a profile of the operation alone. The criterion benchmark of the same operations
 //! is `cargo bench --bench jacobian`.
 
 use biped::phases::WalkerConfig;
@@ -26,8 +27,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         return Err("usage: jacobian_cost PRESET none|step|variational|differences".into());
     };
     let map = WalkerMap::new(WalkerConfig::preset(preset)?)?;
-    let fp = find_fixed_point(&map, map.start(), &NewtonOptions::default())?;
-    let z = fp.z;
+    // A third argument, `z1,z2,..`, skips the fixed point (a profile of the operation alone).
+    let z = match args.get(3) {
+        Some(text) => text
+            .split(',')
+            .map(|x| x.trim().parse::<f64>())
+            .collect::<Result<Vec<_>, _>>()?,
+        None => find_fixed_point(&map, map.start(), &NewtonOptions::default())?.z,
+    };
     match mode.as_str() {
         "none" => {}
         "step" => {
@@ -45,6 +52,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         other => return Err(format!("unknown mode {other}").into()),
     }
-    println!("{preset} {mode} at z = {z:?}");
+    let text: Vec<String> = z.iter().map(|v| format!("{v:e}")).collect();
+    println!("{preset} {mode} at z = {}", text.join(","));
     Ok(())
 }
