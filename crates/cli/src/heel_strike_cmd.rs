@@ -48,7 +48,7 @@ pub struct HeelStrikeArgs {
 
 const MODES: [ArrivalAnkle; 2] = [ArrivalAnkle::Rigid, ArrivalAnkle::Spring];
 
-fn mode_name(a: ArrivalAnkle) -> &'static str {
+pub(crate) fn mode_name(a: ArrivalAnkle) -> &'static str {
     match a {
         ArrivalAnkle::Rigid => "rigid",
         ArrivalAnkle::Spring => "spring",
@@ -296,51 +296,63 @@ pub fn heel_strike(args: &HeelStrikeArgs) -> Result<String, UserError> {
     Ok(out)
 }
 
+/// The configurations of a sweep by arriving ankle (rigid, then spring) and pitch
+/// (ascending), each group's rows in step order.
+pub(crate) fn by_ankle_and_pitch(
+    res: &[ConfigSectors],
+) -> Vec<(ArrivalAnkle, f64, Vec<&ConfigSectors>)> {
+    let mut pitches: Vec<f64> = res.iter().map(|r| r.pose.config.pitch).collect();
+    pitches.sort_by(f64::total_cmp);
+    pitches.dedup();
+    let mut out = Vec::new();
+    for mode in MODES {
+        for &pitch in &pitches {
+            let rows = res
+                .iter()
+                .filter(|r| r.ankle == mode && r.pose.config.pitch == pitch)
+                .collect();
+            out.push((mode, pitch, rows));
+        }
+    }
+    out
+}
+
 /// One line per arriving ankle and pitch: the descending F H width over the steps.
 fn summary(res: &[ConfigSectors]) -> String {
     let mut out = String::new();
     wln!(out, "summary (descending directions only, over the steps):");
-    let mut pitches: Vec<f64> = res.iter().map(|r| r.pose.config.pitch).collect();
-    pitches.sort_by(f64::total_cmp);
-    pitches.dedup();
-    for mode in MODES {
-        for &pitch in &pitches {
-            let rows: Vec<&ConfigSectors> = res
-                .iter()
-                .filter(|r| r.ankle == mode && r.pose.config.pitch == pitch)
-                .collect();
-            let widths: Vec<f64> = rows
-                .iter()
-                .map(|r| r.descending_width(Outcome::FH))
-                .collect();
-            let with: Vec<String> = rows
-                .iter()
-                .zip(&widths)
-                .filter(|(_, w)| **w > 0.0)
-                .map(|(r, _)| format!("{:.3}", r.pose.config.step))
-                .collect();
-            let max = widths.iter().fold(0.0f64, |m, w| m.max(*w));
-            let other: usize = rows
-                .iter()
-                .flat_map(|r| r.sectors.iter())
-                .filter(|s| !matches!(s.outcome, Outcome::FH | Outcome::FI | Outcome::Graze))
-                .count();
-            wln!(
-                out,
-                "- {} ankle, pitch {:+.3}: descending F H at {} of {} steps{} (widest {:.4} deg); sectors other than F H / F I / graze: {}",
-                mode_name(mode),
-                pitch,
-                with.len(),
-                rows.len(),
-                if with.is_empty() {
-                    String::new()
-                } else {
-                    format!(" ({})", with.join(", "))
-                },
-                max,
-                other
-            );
-        }
+    for (mode, pitch, rows) in by_ankle_and_pitch(res) {
+        let widths: Vec<f64> = rows
+            .iter()
+            .map(|r| r.descending_width(Outcome::FH))
+            .collect();
+        let with: Vec<String> = rows
+            .iter()
+            .zip(&widths)
+            .filter(|(_, w)| **w > 0.0)
+            .map(|(r, _)| format!("{:.3}", r.pose.config.step))
+            .collect();
+        let max = widths.iter().fold(0.0f64, |m, w| m.max(*w));
+        let other: usize = rows
+            .iter()
+            .flat_map(|r| r.sectors.iter())
+            .filter(|s| !matches!(s.outcome, Outcome::FH | Outcome::FI | Outcome::Graze))
+            .count();
+        wln!(
+            out,
+            "- {} ankle, pitch {:+.3}: descending F H at {} of {} steps{} (widest {:.4} deg); sectors other than F H / F I / graze: {}",
+            mode_name(mode),
+            pitch,
+            with.len(),
+            rows.len(),
+            if with.is_empty() {
+                String::new()
+            } else {
+                format!(" ({})", with.join(", "))
+            },
+            max,
+            other
+        );
     }
     out
 }

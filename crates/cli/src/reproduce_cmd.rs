@@ -743,9 +743,9 @@ fn branch_summary(a: &gait_search::atlas::Atlas, n: usize, runs: &[GaitRun]) -> 
         gaits.join(", ")
     );
     let verdict = if q0 >= 1.0 {
-        "partly: stable only where K_b >= K_a, but in a narrow band of K_a; [map](#where-the-gaits-exist-their-branches-over-k_a-x-k_b)".to_string()
+        "partly: the stable nodes the branch reached all have K_b >= K_a, in a narrow band of K_a; [map](#where-the-gaits-exist-their-branches-over-k_a-x-k_b)".to_string()
     } else {
-        "differs: also where K_b < K_a; [map](#where-the-gaits-exist-their-branches-over-k_a-x-k_b)"
+        "differs: the branch is stable also where K_b < K_a; [map](#where-the-gaits-exist-their-branches-over-k_a-x-k_b)"
             .to_string()
     };
     (ours, verdict)

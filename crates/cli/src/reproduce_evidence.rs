@@ -7,10 +7,10 @@ use std::path::Path;
 
 use biped_model::Walker;
 use contact_phases::heel_strike::{sweep, ConfigSectors, Outcome, SweepSpec};
-use contact_phases::ArrivalAnkle;
 use serde_json::Value;
 
 use crate::gait_cmd::{gait, GaitArgs};
+use crate::heel_strike_cmd::{by_ankle_and_pitch, mode_name};
 use crate::plot::heel_sectors::sector_picture;
 use crate::{load_params, wln, Source, UserError};
 
@@ -41,42 +41,31 @@ impl HeelEvidence {
     /// direction gives F H, and how wide that sector is (smallest and widest, degrees).
     pub(crate) fn lines(&self) -> String {
         let mut out = String::new();
-        let mut pitches: Vec<f64> = self.res.iter().map(|r| r.pose.config.pitch).collect();
-        pitches.sort_by(f64::total_cmp);
-        pitches.dedup();
-        for ankle in [ArrivalAnkle::Rigid, ArrivalAnkle::Spring] {
-            for &pitch in &pitches {
-                let rows: Vec<&ConfigSectors> = self
-                    .res
-                    .iter()
-                    .filter(|r| r.ankle == ankle && r.pose.config.pitch == pitch)
-                    .collect();
-                let with: Vec<(f64, f64)> = rows
-                    .iter()
-                    .map(|r| (r.pose.config.step, r.descending_width(Outcome::FH)))
-                    .filter(|(_, w)| *w > 0.0)
-                    .collect();
-                let name = if ankle == ArrivalAnkle::Rigid {
-                    "rigid"
-                } else {
-                    "spring"
-                };
-                let detail = if with.is_empty() {
-                    String::new()
-                } else {
+        for (ankle, pitch, rows) in by_ankle_and_pitch(&self.res) {
+            let with: Vec<(f64, f64)> = rows
+                .iter()
+                .map(|r| (r.pose.config.step, r.descending_width(Outcome::FH)))
+                .filter(|(_, w)| *w > 0.0)
+                .collect();
+            let detail = match (with.first(), with.last()) {
+                (Some(first), Some(last)) => {
                     let (lo, hi) = with.iter().fold((f64::INFINITY, 0.0f64), |(a, b), (_, w)| {
                         (a.min(*w), b.max(*w))
                     });
-                    let (s0, s1) = (with[0].0, with[with.len() - 1].0);
-                    format!(", steps {s0:.2}-{s1:.2} l, {lo:.3} to {hi:.3} degrees wide")
-                };
-                wln!(
-                    out,
-                    "- {name} arriving ankle, foot pitch {pitch:+.2} rad: F H at {} of {} steps{detail}",
-                    with.len(),
-                    rows.len()
-                );
-            }
+                    format!(
+                        ", steps {:.2}-{:.2} l, {lo:.3} to {hi:.3} degrees wide",
+                        first.0, last.0
+                    )
+                }
+                _ => String::new(),
+            };
+            wln!(
+                out,
+                "- {} arriving ankle, foot pitch {pitch:+.2} rad: F H at {} of {} steps{detail}",
+                mode_name(ankle),
+                with.len(),
+                rows.len()
+            );
         }
         out
     }
@@ -96,6 +85,8 @@ pub(crate) struct VelocityMarch {
     pub target: f64,
     /// The bounds of each torque, N m (+/-).
     pub bound: f64,
+    /// The `--free` arguments.
+    free: Vec<String>,
     /// `biped gait`'s JSON answer.
     pub answer: Value,
 }
@@ -111,13 +102,19 @@ pub(crate) fn velocity_march(
         .iter()
         .map(|l| format!("hip_torque.{l}={}:{bound}", -bound))
         .collect();
-    let args = GaitArgs::imposed("gait5", sequence, free, vec![format!("velocity={target}")]);
+    let args = GaitArgs::imposed(
+        "gait5",
+        sequence,
+        free.clone(),
+        vec![format!("velocity={target}")],
+    );
     let (text, _) = gait(&args)?;
     let answer: Value = serde_json::from_str(&text).map_err(|e| UserError(e.to_string()))?;
     Ok(VelocityMarch {
         sequence: sequence.to_string(),
         target,
         bound,
+        free,
         answer,
     })
 }
@@ -125,10 +122,11 @@ pub(crate) fn velocity_march(
 impl VelocityMarch {
     /// The command that reproduces it.
     pub(crate) fn command(&self) -> String {
-        let b = self.bound;
         format!(
-            "biped gait --preset gait5 --sequence \"{}\" --free hip_torque.b=-{b}:{b},hip_torque.d=-{b}:{b},hip_torque.e=-{b}:{b},hip_torque.i=-{b}:{b},hip_torque.j=-{b}:{b} --target velocity={} --json",
-            self.sequence, self.target
+            "biped gait --preset gait5 --sequence \"{}\" --free {} --target velocity={} --json",
+            self.sequence,
+            self.free.join(","),
+            self.target
         )
     }
 

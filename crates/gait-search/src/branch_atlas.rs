@@ -120,6 +120,7 @@ pub fn branch_atlas<F: MapFactory>(
         // The next wave: untried nodes next to a node solved in this one, in node order,
         // each with its solved neighbours' fixed points as seeds (up, down, left, right).
         let mut next: Vec<usize> = Vec::new();
+        let mut queued = vec![false; rows * cols];
         for &k in &wave {
             let (i, j) = (k / cols, k % cols);
             let around = [
@@ -129,7 +130,8 @@ pub fn branch_atlas<F: MapFactory>(
                 (j + 1 < cols).then(|| k + 1),
             ];
             for n in around.into_iter().flatten() {
-                if grid[n].is_none() && !next.contains(&n) {
+                if grid[n].is_none() && !queued[n] {
+                    queued[n] = true;
                     next.push(n);
                 }
             }

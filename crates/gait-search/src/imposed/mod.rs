@@ -127,6 +127,17 @@ pub enum Target {
     Velocity,
 }
 
+impl Target {
+    /// The quantity from a step's length (l) and time (s).
+    fn of(self, length: f64, time: f64) -> f64 {
+        match self {
+            Target::StepTime => time,
+            Target::StepLength => length,
+            Target::Velocity => length / time,
+        }
+    }
+}
+
 impl std::str::FromStr for Target {
     type Err = ();
     /// `step_time`, `step_length`, `velocity`.
@@ -354,10 +365,10 @@ impl ImposedWalker {
     /// Hold the free parameters (torques, then paths) at `values` (one extra equation each:
     /// the system is square again and its orbit a function of them), or let them go (`None`).
     pub fn pin(&mut self, values: Option<Vec<f64>>) {
-        self.pinned = values
-            .filter(|v| v.len() == self.free.len() + self.free_paths.len())
-            .map(|v| v.into_iter().enumerate().collect())
-            .unwrap_or_default();
+        match values {
+            Some(v) => self.pin_except(&v, &[]),
+            None => self.pinned.clear(),
+        }
     }
 
     /// Hold every free parameter at `values` but those of `solved` (indices into
@@ -384,11 +395,11 @@ impl ImposedWalker {
 
     /// The value of `target`'s quantity on `orbit` (step time s, step length l, velocity l/s).
     pub fn target_value(&self, orbit: &Orbit, target: Target) -> Result<f64, ImposedError> {
-        Ok(match target {
-            Target::StepTime => orbit.period(),
-            Target::StepLength => self.step_length(orbit)?,
-            Target::Velocity => self.step_length(orbit)? / orbit.period(),
-        })
+        let length = match target {
+            Target::StepTime => 0.0,
+            _ => self.step_length(orbit)?,
+        };
+        Ok(target.of(length, orbit.period()))
     }
 
     fn walker(&self) -> &Walker {
@@ -868,11 +879,7 @@ impl Segments for ImposedWalker {
             0.0
         };
         for (t, v) in &self.targets {
-            out[k] = match t {
-                Target::StepTime => orbit.period() - v,
-                Target::StepLength => length - v,
-                Target::Velocity => length / orbit.period() - v,
-            };
+            out[k] = t.of(length, orbit.period()) - v;
             k += 1;
         }
         Ok(())
