@@ -116,41 +116,6 @@ pub struct ImposedWalker {
     targets: Vec<(Target, f64)>,
 }
 
-/// A target of an imposed orbit: an extra equation `value = given`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Target {
-    /// The step time, s (the period).
-    StepTime,
-    /// The step length, in leg lengths: the stance ankle's advance over the step.
-    StepLength,
-    /// The velocity, leg lengths per s: step length over step time.
-    Velocity,
-}
-
-impl Target {
-    /// The quantity from a step's length (l) and time (s).
-    fn of(self, length: f64, time: f64) -> f64 {
-        match self {
-            Target::StepTime => time,
-            Target::StepLength => length,
-            Target::Velocity => length / time,
-        }
-    }
-}
-
-impl std::str::FromStr for Target {
-    type Err = ();
-    /// `step_time`, `step_length`, `velocity`.
-    fn from_str(s: &str) -> Result<Self, ()> {
-        match s {
-            "step_time" => Ok(Target::StepTime),
-            "step_length" => Ok(Target::StepLength),
-            "velocity" => Ok(Target::Velocity),
-            _ => Err(()),
-        }
-    }
-}
-
 mod best;
 mod continuation;
 mod guess;
@@ -165,7 +130,7 @@ pub use continuation::{
 };
 pub use margin::{MarginEntry, MarginOptions, Margins, Quantity};
 pub use survey::{free_step_start, survey, Survey, SurveyOptions};
-pub use target::{march_targets, TargetMarch, TargetMarchEnd, TargetMarchOptions};
+pub use target::{march_targets, Target, TargetMarch, TargetMarchEnd, TargetMarchOptions};
 
 /// A segment's phase system (or its variational extension, [`linearized`]) with only the
 /// guards a shot acts on (the ankle's switch to mode 2): the free engine's other events would

@@ -1,17 +1,53 @@
-//! Reaching targets (a velocity, a step length, a step time) from an orbit that does not have
-//! them: a homotopy in the targets' values. A target far from the orbit's own value is rarely
+//! Targets of an imposed orbit ([`Target`]: a velocity, a step length, a step time, each an
+//! extra equation of the solve), and reaching them from an orbit that does not have them: a
+//! homotopy in the targets' values. A target far from the orbit's own value is rarely
 //! reached by one Newton solve (the gait5 preset's orbit at 0.53 l/s does not converge with
 //! its velocity set to 0.55 l/s and five torques free). So the targets are moved from the
 //! start orbit's values `v0` toward the wanted `v1` along `v(s) = v0 + s (v1 - v0)`: natural
 //! parameter continuation in `s`, a secant predictor on the orbit's unknowns, the solver as
 //! corrector, the step in `s` doubled after a success and halved after a failure, down to
 //! `min_step`. A solve whose free parameters leave their `bounds` counts as a failure, so
-//! the march stops at the bounds' edge, not past it. Where it stops short, `reached` says how far it came and the orbit is the last
-//! one solved, with its target values.
+//! the march stops at the bounds' edge, not past it. Where it stops short, `reached` says
+//! how far it came and the orbit is the last one solved, with its target values.
 
-use super::{solve_imposed, ImposedError, ImposedWalker, Target};
+use super::{solve_imposed, ImposedError, ImposedWalker};
 use crate::imposed::continuation::secant;
 use crate::shooting::{Orbit, ShootingOptions, ShootingStop};
+
+/// A target of an imposed orbit: an extra equation `value = given`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Target {
+    /// The step time, s (the period).
+    StepTime,
+    /// The step length, in leg lengths: the stance ankle's advance over the step.
+    StepLength,
+    /// The velocity, leg lengths per s: step length over step time.
+    Velocity,
+}
+
+impl Target {
+    /// The quantity from a step's length (l) and time (s).
+    pub(super) fn of(self, length: f64, time: f64) -> f64 {
+        match self {
+            Target::StepTime => time,
+            Target::StepLength => length,
+            Target::Velocity => length / time,
+        }
+    }
+}
+
+impl std::str::FromStr for Target {
+    type Err = ();
+    /// `step_time`, `step_length`, `velocity`.
+    fn from_str(s: &str) -> Result<Self, ()> {
+        match s {
+            "step_time" => Ok(Target::StepTime),
+            "step_length" => Ok(Target::StepLength),
+            "velocity" => Ok(Target::Velocity),
+            _ => Err(()),
+        }
+    }
+}
 
 /// Options of [`march_targets`].
 #[derive(Debug, Clone, PartialEq)]
