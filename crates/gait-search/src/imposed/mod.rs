@@ -863,7 +863,7 @@ impl Segments for ImposedWalker {
         Ok(end.guard)
     }
 
-    /// The flow's part by the variational equations ([`linearized`]).
+    /// The flow's part by the variational equations (the `linearized` module).
     fn shoot_jacobian(
         &self,
         i: usize,
