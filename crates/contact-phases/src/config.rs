@@ -204,6 +204,19 @@ fn default_slip_speed() -> f64 {
 }
 
 impl HeelPad {
+    /// A pad of stiffness `k` (N/m^1.5), damping `c` (s/m) and friction `mu`, with the default
+    /// `settle_speed` (1e-3 m/s) and `slip_speed` (1e-4 m/s). Not validated here: a
+    /// configuration that holds it is ([`WalkerConfig::validate`]).
+    pub fn new(stiffness: f64, damping: f64, friction: f64) -> Self {
+        HeelPad {
+            stiffness,
+            damping,
+            friction,
+            settle_speed: default_settle_speed(),
+            slip_speed: default_slip_speed(),
+        }
+    }
+
     /// The pad's force on the heel at height `y` with velocity `v` (ground frame), N:
     /// `(F_t, F_n)` of the law above; zero when the heel is not under the ground.
     pub fn force(&self, y: f64, v: [f64; 2]) -> [f64; 2] {

@@ -70,6 +70,7 @@ pub mod continuation;
 pub mod factory;
 pub mod floquet;
 pub mod foot_strike_map;
+pub mod free_survey;
 pub mod general_section_map;
 pub mod grid;
 pub mod imposed;

@@ -121,7 +121,7 @@ mod continuation;
 mod guess;
 mod linearized;
 mod margin;
-mod survey;
+pub(crate) mod survey;
 mod target;
 pub use best::{best_margin, BestMargin, BestMarginError, BestMarginOptions};
 pub use continuation::{

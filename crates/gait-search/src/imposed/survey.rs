@@ -122,14 +122,14 @@ pub struct Survey {
 }
 
 /// A deterministic generator (xorshift64*), so that a survey is the same bits on every run.
-struct Rng(u64);
+pub(crate) struct Rng(u64);
 
 impl Rng {
-    fn new(seed: u64) -> Self {
+    pub(crate) fn new(seed: u64) -> Self {
         Rng(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1)
     }
     /// Uniform in `[-1, 1)`.
-    fn sym(&mut self) -> f64 {
+    pub(crate) fn sym(&mut self) -> f64 {
         self.0 ^= self.0 >> 12;
         self.0 ^= self.0 << 25;
         self.0 ^= self.0 >> 27;
