@@ -62,6 +62,9 @@ pub struct GaitSummary {
     pub velocity: f64,
     /// Specific resistance.
     pub specific_resistance: Option<f64>,
+    /// Deepest penetration of a swing-foot point under the ground in the fixed point's step
+    /// (scuffing, allowed as in the paper), m.
+    pub max_scuff_depth: f64,
     /// Newton residual.
     pub residual: f64,
     /// Newton iterations.
@@ -98,6 +101,7 @@ pub fn summarize_with<F: MapFactory>(
         step_time: fp.step.step_time,
         velocity: fp.step.step_length / fp.step.step_time,
         specific_resistance: rec.and_then(|r| r.specific_resistance),
+        max_scuff_depth: rec.map_or(0.0, |r| r.max_scuff_depth),
         residual: fp.residual,
         iterations: fp.iterations,
     })
