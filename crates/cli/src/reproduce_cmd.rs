@@ -233,7 +233,8 @@ struct Evidence<'a> {
     quick: bool,
 }
 
-/// The best the survey found for gait `g`'s exact sequence, in a few words.
+/// The best the survey found for gait `g`'s exact sequence, in a few words: the imposed
+/// cells' best margin, and what the free engine's cells (the heel pad) found.
 fn survey_best(survey: Option<&Survey>, g: usize) -> String {
     let Some(sv) = survey else {
         return "imposed sequence: survey not run".into();
@@ -243,20 +244,49 @@ fn survey_best(survey: Option<&Survey>, g: usize) -> String {
         .iter()
         .filter(|r| r["gait"].as_u64() == Some(g as u64))
         .collect();
-    let best = rows
+    let (free, imposed): (Vec<&Value>, Vec<&Value>) = rows
+        .iter()
+        .partition(|r| r["engine"].as_str() == Some("free"));
+    let best = imposed
         .iter()
         .filter(|r| r["orbit"].as_bool() == Some(true))
         .filter_map(|r| r["margin"].as_f64().map(|m| (m, r)))
         .max_by(|a, b| a.0.total_cmp(&b.0));
-    match best {
-        None => format!("imposed sequence: no orbit closed in {} cells", rows.len()),
+    let mut text = match best {
+        None => format!(
+            "imposed sequence: no orbit closed in {} cells",
+            imposed.len()
+        ),
         Some((m, r)) => format!(
             "imposed sequence: best margin {m:.3} ({}, M = {} kg) at {}",
             r["variant"].as_str().unwrap_or("?"),
             r["mass"],
             r["binding"].as_str().unwrap_or("?")
         ),
+    };
+    if !free.is_empty() {
+        let found: Vec<&&Value> = free
+            .iter()
+            .filter(|r| r["orbit"].as_bool() == Some(true))
+            .collect();
+        let followed: u64 = free.iter().filter_map(|r| r["followed"].as_u64()).sum();
+        text.push_str(&match found.first() {
+            Some(r) => format!(
+                "; heel pad (free engine): a fixed point at M = {} kg ({})",
+                r["mass"],
+                if r["stable"].as_bool() == Some(true) {
+                    "stable"
+                } else {
+                    "unstable"
+                }
+            ),
+            None => format!(
+                "; heel pad (free engine): no fixed point in {} cells ({followed} flows walked it)",
+                free.len()
+            ),
+        });
     }
+    text
 }
 
 fn report(res: &StudyResult, ev: &Evidence, seconds: f64) -> String {
@@ -359,6 +389,14 @@ fn report(res: &StudyResult, ev: &Evidence, seconds: f64) -> String {
             }
             if !exact {
                 w.push_str("; inexact: the new stance foot rocks on its heel for longer than the chatter threshold");
+            }
+            if let Ok(s) = &run.summary {
+                if s.max_scuff_depth > 0.0 {
+                    w.push_str(&format!(
+                        "; its swing foot passes {:.1} mm under the ground at most (scuffing, which the paper allows; a heel pad makes it a contact)",
+                        1e3 * s.max_scuff_depth
+                    ));
+                }
             }
             w.push_str(&format!("; {imposed}"));
             w

@@ -6,6 +6,12 @@
 //! binding constraint; where the margin is positive, the free engine's check at the orbit
 //! (its sequence, stability, velocity, step length, specific resistance).
 //!
+//! The heel-pad variant (6b variant 5) cannot be imposed (its touchdown is a continuous phase,
+//! not an impact of a sequence): its cells are surveyed in the free engine instead
+//! ([`gait_search::free_survey`]: perturbed free steps from the preset's start, Newton from
+//! those the engine classifies as the gait), with no margin (the free engine releases every
+//! contact that would pull).
+//!
 //! A cell with no orbit, or a negative best margin, says what was searched, never more: a
 //! negative margin is a numerical certificate within that search, not a proof.
 
@@ -13,8 +19,9 @@ use clap::{Args, ValueEnum};
 use contact_phases::impact::release_unilateral;
 use contact_phases::sequence::SequenceSpec;
 use contact_phases::{
-    ArrivalAnkle, HeelStrikeKnee, ImpulseRule, Simulator, Unilateral, WalkerConfig,
+    ArrivalAnkle, HeelPad, HeelStrikeKnee, ImpulseRule, Simulator, Unilateral, WalkerConfig,
 };
+use gait_search::free_survey::{free_survey, FreeSurveyOptions};
 use gait_search::imposed::{free_step_start, survey, ImposedWalker, SurveyOptions};
 use rayon::prelude::*;
 use serde_json::{json, Value};
@@ -43,6 +50,10 @@ pub enum Variant {
     /// The knee locks at 0.1 rad of flexion, not straight (6b variant 4: the paper's
     /// "relatively small angle").
     LockAngle,
+    /// A compliant heel pad at touchdown (6b variant 5: Hunt-Crossley k = 1e6 N/m^1.5, c = 5
+    /// s/m, Coulomb mu = 1) with a spring arriving ankle, the combination that gave clean
+    /// F H touchdowns in MODEL.md 6b's probe. Surveyed in the free engine.
+    HeelPad,
 }
 
 impl Variant {
@@ -55,6 +66,7 @@ impl Variant {
             Variant::FootInertia => "foot-inertia",
             Variant::UnilateralKnee => "unilateral-knee",
             Variant::LockAngle => "lock-angle",
+            Variant::HeelPad => "heel-pad",
         }
     }
     /// Set the variant on `cfg` (after its total mass is set).
@@ -63,6 +75,7 @@ impl Variant {
             Variant::NewContact => (ImpulseRule::NewContact, ArrivalAnkle::Rigid),
             Variant::SpringAnkle => (ImpulseRule::All, ArrivalAnkle::Spring),
             Variant::NewContactSpringAnkle => (ImpulseRule::NewContact, ArrivalAnkle::Spring),
+            Variant::HeelPad => (ImpulseRule::All, ArrivalAnkle::Spring),
             _ => (ImpulseRule::All, ArrivalAnkle::Rigid),
         };
         cfg.sim.impulse_rule = rule;
@@ -75,6 +88,7 @@ impl Variant {
             }
             Variant::UnilateralKnee => cfg.sim.heel_strike_knee = HeelStrikeKnee::Unilateral,
             Variant::LockAngle => w.knee.lock_angle = -0.1,
+            Variant::HeelPad => cfg.sim.heel_pad = Some(HeelPad::new(1e6, 5.0, 1.0)),
             _ => {}
         }
     }
@@ -111,6 +125,11 @@ pub struct SurveyArgs {
     /// Integrator tolerance (rtol = atol), 1e-14 ..= 1e-2.
     #[arg(long, default_value = "1e-11", value_parser = check::integrator_tol)]
     rtol: f64,
+    /// Survey every cell in the free engine (`gait_search::free_survey`: perturbed free steps
+    /// and Newton from those walking the gait, no margin), as the heel-pad cells always are:
+    /// the control that says what the free engine walks in the other variants.
+    #[arg(long)]
+    free_engine: bool,
     /// Worker threads (default: all cores). Results do not depend on it.
     #[arg(long, value_parser = check::threads)]
     threads: Option<usize>,
@@ -158,6 +177,13 @@ fn cell(g: u8, variant: Variant, mass: f64, args: &SurveyArgs) -> Result<Value, 
         .iter()
         .map(|l| cfg.hip_torque.torque(Some(l.letter())) * mass / m0)
         .collect();
+    if variant == Variant::HeelPad || args.free_engine {
+        let letters: Vec<char> = labels
+            .iter()
+            .map(|l| l.letter().to_ascii_lowercase())
+            .collect();
+        return free_cell(g, &spec.text(), variant, &cfg, &letters, &p0, args);
+    }
     // The start: where the free engine's step from the preset's start first has the
     // contacts of the first segment (of the lead-in, if any); else the preset's start.
     let first = lead_spec.as_ref().unwrap_or(&spec);
@@ -246,6 +272,7 @@ impl SurveyArgs {
                 Variant::FootInertia,
                 Variant::UnilateralKnee,
                 Variant::LockAngle,
+                Variant::HeelPad,
             ],
             flows: 16,
             candidates: 3,
@@ -253,6 +280,7 @@ impl SurveyArgs {
             seed: 1,
             tmax: 2.0,
             rtol: 1e-11,
+            free_engine: false,
             threads: None,
             json: false,
         }
@@ -272,7 +300,7 @@ impl SurveyArgs {
             self.seed,
             self.tmax,
             self.rtol
-        )
+        ) + if self.free_engine { " --free-engine" } else { "" }
     }
 }
 
@@ -322,6 +350,55 @@ pub(crate) fn survey_rows(args: &SurveyArgs) -> Result<Vec<Value>, UserError> {
     rows.into_iter().collect()
 }
 
+/// A cell of a variant the imposed solver cannot impose (the heel pad), surveyed in the free
+/// engine ([`gait_search::free_survey`]) with the survey's flows, seed and candidates.
+fn free_cell(
+    g: u8,
+    seq: &str,
+    variant: Variant,
+    cfg: &WalkerConfig,
+    letters: &[char],
+    p0: &[f64],
+    args: &SurveyArgs,
+) -> Result<Value, UserError> {
+    let opts = FreeSurveyOptions {
+        flows: args.flows,
+        seed: args.seed,
+        candidates: args.candidates,
+        ..FreeSurveyOptions::default()
+    };
+    let s = free_survey(cfg, g, letters, p0, &opts).map_err(user)?;
+    let mut v = json!({
+        "gait": g, "sequence": seq, "variant": variant.name(), "mass": cfg.walker.total_mass,
+        "k_a": cfg.walker.ankle.k_a, "k_b": cfg.walker.ankle.k_b, "engine": "free",
+        "flows": s.flows, "followed": s.followed, "exact": s.exact, "best_gap": null,
+        "solves": s.solves, "orbit": s.orbit.is_some(), "last_stop": s.last_stop,
+        "flow_stops": s.outcomes.iter().map(|(w, n)| json!({"reason": w, "flows": n})).collect::<Vec<_>>(),
+    });
+    if let Some(o) = &s.orbit {
+        let rho = o
+            .multipliers
+            .iter()
+            .map(|(a, b)| a.hypot(*b))
+            .fold(0.0, f64::max);
+        v["free_sequence"] = json!(o.sequence);
+        v["free_exact"] = json!(o.exact);
+        v["torques"] = Value::Object(
+            letters
+                .iter()
+                .zip(&o.torques)
+                .map(|(l, x)| (l.to_ascii_uppercase().to_string(), json!(x)))
+                .collect(),
+        );
+        v["largest_multiplier"] = json!(rho);
+        v["stable"] = json!(o.stable);
+        v["velocity"] = json!(o.velocity);
+        v["step_length"] = json!(o.step_length);
+        v["specific_resistance"] = json!(o.specific_resistance);
+    }
+    Ok(v)
+}
+
 /// The survey's rows as a markdown table.
 pub(crate) fn survey_table(rows: &[Value]) -> String {
     let mut out = String::new();
@@ -339,7 +416,31 @@ pub(crate) fn survey_table(rows: &[Value]) -> String {
             (Some(s), Some(rho)) => format!("{} ({rho:.3})", if s { "yes" } else { "no" }),
             _ => "-".into(),
         };
-        let binding = if r["orbit"].as_bool() == Some(true) {
+        let free = r["engine"].as_str() == Some("free");
+        let binding = if free {
+            // The free engine: no margin; what the flows walked, or the fixed point's step.
+            match (r["orbit"].as_bool(), r["free_sequence"].as_str()) {
+                (Some(true), Some(seq)) => format!(
+                    "free engine: fixed point, {}{seq}",
+                    if r["free_exact"].as_bool() == Some(true) {
+                        ""
+                    } else {
+                        "~"
+                    }
+                ),
+                _ => {
+                    let first = &r["flow_stops"][0];
+                    format!(
+                        "free engine: {}/{} flows the gait ({} exactly); most walk {} ({} flows)",
+                        r["followed"],
+                        r["flows"],
+                        r["exact"],
+                        first["reason"].as_str().unwrap_or("?"),
+                        first["flows"]
+                    )
+                }
+            }
+        } else if r["orbit"].as_bool() == Some(true) {
             r["binding"].as_str().unwrap_or("-").to_string()
         } else if r["followed"].as_u64() == Some(0) {
             // No flow followed the sequence: where the most of them stopped.

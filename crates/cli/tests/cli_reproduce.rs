@@ -77,9 +77,15 @@ fn full_reproduction_computes_the_survey_the_branch_map_and_the_velocity_march()
     assert!(dir.join("survey.json").exists());
     let survey: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("survey.json")).unwrap()).unwrap();
-    assert_eq!(survey.as_array().map(Vec::len), Some(105));
+    assert_eq!(survey.as_array().map(Vec::len), Some(120));
     assert_eq!(
         report.matches("imposed sequence: ").count(),
+        5,
+        "one per gait row"
+    );
+    // The heel-pad cells, surveyed in the free engine, quoted in each gait's row too.
+    assert_eq!(
+        report.matches("heel pad (free engine): ").count(),
         5,
         "one per gait row"
     );

@@ -98,3 +98,72 @@ fn every_variant_runs() {
         ]
     );
 }
+
+/// The heel pad's cells run in the free engine (its touchdown cannot be imposed), and
+/// `--free-engine` runs any variant there: the unperturbed flow of the `gait5` preset walks
+/// gait 5 in the paper's model (a fixed point, its heel rock unlabelled: not exactly), the
+/// same bits on 1 and 2 threads.
+#[test]
+fn the_heel_pad_and_the_free_engine_control_run_in_the_free_engine() {
+    let run = |threads: &str| {
+        let (code, out, err) = biped(&[
+            "survey",
+            "--gaits",
+            "5",
+            "--mass",
+            "4",
+            "--variants",
+            "paper,heel-pad",
+            "--free-engine",
+            "--flows",
+            "2",
+            "--candidates",
+            "1",
+            "--threads",
+            threads,
+            "--json",
+        ]);
+        assert_eq!(code, 0, "{err}");
+        out
+    };
+    let out = run("1");
+    assert_eq!(out, run("2"), "the same bits on 1 and 2 threads");
+    let v: Value = serde_json::from_str(&out).unwrap();
+    let rows = v.as_array().unwrap();
+    assert_eq!(rows.len(), 2);
+    for r in rows {
+        assert_eq!(r["engine"], "free");
+        assert_eq!(r["flows"], 2);
+        let outcomes: u64 = r["flow_stops"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|o| o["flows"].as_u64().unwrap())
+            .sum();
+        assert_eq!(outcomes, 2, "every flow's outcome counted: {r}");
+    }
+    let paper = &rows[0];
+    assert!(paper["followed"].as_u64().unwrap() >= 1, "{paper}");
+    assert_eq!(paper["orbit"], true, "{paper}");
+    assert_eq!(paper["free_exact"], false);
+    assert!(paper["stable"].is_boolean());
+    // Without --free-engine the paper cell is imposed (no "engine" field), the pad's is not.
+    let (code, out, err) = biped(&[
+        "survey",
+        "--gaits",
+        "5",
+        "--mass",
+        "4",
+        "--variants",
+        "paper,heel-pad",
+        "--flows",
+        "1",
+        "--candidates",
+        "0",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: Value = serde_json::from_str(&out).unwrap();
+    assert!(v[0]["engine"].is_null());
+    assert_eq!(v[1]["engine"], "free");
+}
