@@ -350,19 +350,26 @@ impl<'a> StepRun<'a> {
         let sim = self.sim;
         let w = &sim.walker;
         let pre = self.st.hybrid;
-        if let Some(pad) = sim.config.sim.heel_pad {
-            let swing_heel = leg == Leg::Two && pt == FootPoint::Heel;
-            if swing_heel && pre.contact[1] == FootContact::Air {
-                return self.pad_contact(pad);
-            }
-        }
         let opts = TouchdownOptions {
             arrival_ankle: sim.config.sim.arrival_ankle,
             heel_strike_knee: sim.config.sim.heel_strike_knee,
             tol_impulse: sim.tol_impulse,
             impulse_rule: sim.config.sim.impulse_rule,
         };
-        let hit = match touchdown(w, &self.st, leg, pt, &opts, &mut self.ws)? {
+        let rigid = touchdown(w, &self.st, leg, pt, &opts, &mut self.ws)?;
+        if let Some(pad) = sim.config.sim.heel_pad {
+            // The pad replaces the heel-strike's impact, not the rigid rule's grazes: a
+            // touchdown whose impulse would pull the heel is no impact, and the heel scuffs on
+            // under the pad as without it ([`HeelPad`]).
+            let swing_heel = leg == Leg::Two && pt == FootPoint::Heel;
+            if swing_heel
+                && pre.contact[1] == FootContact::Air
+                && !matches!(rigid, Touchdown::Graze)
+            {
+                return self.pad_contact(pad);
+            }
+        }
+        let hit = match rigid {
             Touchdown::Scuff => {
                 self.st.hybrid.armed = false;
                 self.events

@@ -222,3 +222,46 @@ fn the_pad_is_configured_in_sim_and_checked_by_field() {
         .find("heel_pad")
         .is_none());
 }
+
+/// The pad replaces the heel-strike's impact, not the rigid rule's grazes: the `gait5`
+/// preset's swing heel touches the ground in mid-swing with an impulse that would pull (a
+/// graze: the rigid engine lets it scuff on), and with a rigid-ankle pad that touchdown is a
+/// graze too, at the same instant, so the step walks the preset's gait 5 (`G` the pad
+/// phase). Before this rule the graze became a pad contact and no step walked gait 5.
+#[test]
+fn a_graze_of_the_rigid_rule_is_a_graze_under_the_pad_too() {
+    use biped_model::{Leg, Point};
+    use contact_phases::event::EventKind;
+    let heel2 = Point::Heel(Leg::Two);
+    let grazes = |rec: &contact_phases::StepRecord| -> Vec<f64> {
+        rec.events
+            .iter()
+            .filter(|e| e.kind == EventKind::Graze(heel2))
+            .map(|e| e.t)
+            .collect()
+    };
+    let rigid_cfg = WalkerConfig::preset("gait5").unwrap();
+    let rigid = Simulator::new(rigid_cfg.clone()).unwrap();
+    let start = rigid.start_state().unwrap();
+    let (r0, _) = rigid.step(&start).unwrap();
+    let g0 = grazes(&r0);
+    assert_eq!(
+        g0.len(),
+        1,
+        "the preset's step grazes once: {:?}",
+        r0.events
+    );
+    let mut cfg = rigid_cfg;
+    cfg.sim.heel_pad = Some(HeelPad::new(1e6, 150.0, 1.0));
+    let padded = Simulator::new(cfg).unwrap();
+    let (r1, _) = padded.step(&start).unwrap();
+    assert_eq!(grazes(&r1), g0, "the same graze, at the same instant");
+    assert!(r1.failure.is_none(), "{:?}", r1.failure);
+    assert_eq!(r1.gait.gait, Some(5), "{}", r1.sequence);
+    assert_eq!(r1.gait.sequence, r0.gait.sequence);
+    assert!(
+        r1.ledger.pad < 0.0,
+        "the pad phase dissipates: {:?}",
+        r1.ledger
+    );
+}
