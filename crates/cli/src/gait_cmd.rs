@@ -54,6 +54,10 @@ pub struct GaitArgs {
     /// Orbit solves the margin search may spend.
     #[arg(long, default_value = "60", value_parser = check::count)]
     budget: usize,
+    /// How deep a foot in the air may pass under the ground, m: deeper scuffing counts
+    /// against the margin (default: any depth, as the free engine allows it and reports it).
+    #[arg(long, value_parser = check::non_negative)]
+    scuff_depth: Option<f64>,
     /// Integrator tolerance (rtol = atol), 1e-14 ..= 1e-2.
     #[arg(long, default_value = "1e-12", value_parser = check::integrator_tol)]
     rtol: f64,
@@ -82,10 +86,19 @@ impl GaitArgs {
             target,
             maximize_margin: false,
             budget: 60,
+            scuff_depth: None,
             rtol: 1e-12,
             json: true,
             out: None,
         }
+    }
+}
+
+/// The margin's options: the defaults, with `--scuff-depth` if given.
+fn margin_options(args: &GaitArgs) -> MarginOptions {
+    MarginOptions {
+        scuff_depth: args.scuff_depth.unwrap_or(f64::INFINITY),
+        ..MarginOptions::default()
     }
 }
 
@@ -386,7 +399,7 @@ pub fn gait(args: &GaitArgs) -> Result<(String, bool), UserError> {
             .zip(&m.orbit.p)
             .map(|(f, v)| format!("{} = {v:.6}", f.0))
             .collect();
-        let mg = model.margins(&m.orbit, &MarginOptions::default()).ok();
+        let mg = model.margins(&m.orbit, &margin_options(args)).ok();
         let at = match &mg {
             Some(mg) => format!("margin {:.5} at {}", mg.margin, mg.binding),
             None => "margin not evaluated".to_string(),
@@ -428,7 +441,7 @@ pub fn gait(args: &GaitArgs) -> Result<(String, bool), UserError> {
         let reason = format!("the orbit with the targets needs {}", outside.join(", "));
         return Ok(fail(reason.clone(), reason));
     }
-    let mopts = MarginOptions::default();
+    let mopts = margin_options(args);
     let (orbit, margins) = if args.maximize_margin && free.len() > targets.len() {
         // With targets the first free parameter per target is the solve's, the others the
         // search's.
@@ -436,6 +449,7 @@ pub fn gait(args: &GaitArgs) -> Result<(String, bool), UserError> {
             bounds: free.iter().map(|f| (f.1, f.2)).collect(),
             budget: args.budget,
             solved: (0..targets.len()).collect(),
+            margin: mopts,
             ..BestMarginOptions::default_for(free.len(), mass)
         };
         let best = best_margin(&mut model, &sol.orbit, &opts).map_err(user)?;

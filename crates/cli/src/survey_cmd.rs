@@ -50,10 +50,13 @@ pub enum Variant {
     /// The knee locks at 0.1 rad of flexion, not straight (6b variant 4: the paper's
     /// "relatively small angle").
     LockAngle,
-    /// A compliant heel pad at touchdown (6b variant 5: Hunt-Crossley k = 1e6 N/m^1.5, c = 5
-    /// s/m, Coulomb mu = 1) with a spring arriving ankle, the combination that gave clean
-    /// F H touchdowns in MODEL.md 6b's probe. Surveyed in the free engine.
+    /// A compliant heel pad at touchdown (6b variant 5: Hunt-Crossley k = 1e6 N/m^1.5,
+    /// c = 150 s/m, Coulomb mu = 1), the arriving ankle rigid as in the rigid impact.
+    /// Surveyed in the free engine.
     HeelPad,
+    /// The same pad with a spring arriving ankle, the combination that gave clean F H
+    /// touchdowns in MODEL.md 6b's probe. Surveyed in the free engine.
+    HeelPadSpringAnkle,
 }
 
 impl Variant {
@@ -67,7 +70,12 @@ impl Variant {
             Variant::UnilateralKnee => "unilateral-knee",
             Variant::LockAngle => "lock-angle",
             Variant::HeelPad => "heel-pad",
+            Variant::HeelPadSpringAnkle => "heel-pad-spring-ankle",
         }
+    }
+    /// Whether the imposed solver cannot impose it (the heel pad's touchdown is a phase).
+    fn free_engine_only(self) -> bool {
+        matches!(self, Variant::HeelPad | Variant::HeelPadSpringAnkle)
     }
     /// Set the variant on `cfg` (after its total mass is set).
     fn apply(self, cfg: &mut WalkerConfig) {
@@ -75,7 +83,7 @@ impl Variant {
             Variant::NewContact => (ImpulseRule::NewContact, ArrivalAnkle::Rigid),
             Variant::SpringAnkle => (ImpulseRule::All, ArrivalAnkle::Spring),
             Variant::NewContactSpringAnkle => (ImpulseRule::NewContact, ArrivalAnkle::Spring),
-            Variant::HeelPad => (ImpulseRule::All, ArrivalAnkle::Spring),
+            Variant::HeelPadSpringAnkle => (ImpulseRule::All, ArrivalAnkle::Spring),
             _ => (ImpulseRule::All, ArrivalAnkle::Rigid),
         };
         cfg.sim.impulse_rule = rule;
@@ -88,7 +96,9 @@ impl Variant {
             }
             Variant::UnilateralKnee => cfg.sim.heel_strike_knee = HeelStrikeKnee::Unilateral,
             Variant::LockAngle => w.knee.lock_angle = -0.1,
-            Variant::HeelPad => cfg.sim.heel_pad = Some(HeelPad::new(1e6, 5.0, 1.0)),
+            Variant::HeelPad | Variant::HeelPadSpringAnkle => {
+                cfg.sim.heel_pad = Some(HeelPad::new(1e6, 150.0, 1.0))
+            }
             _ => {}
         }
     }
@@ -177,7 +187,7 @@ fn cell(g: u8, variant: Variant, mass: f64, args: &SurveyArgs) -> Result<Value, 
         .iter()
         .map(|l| cfg.hip_torque.torque(Some(l.letter())) * mass / m0)
         .collect();
-    if variant == Variant::HeelPad || args.free_engine {
+    if variant.free_engine_only() || args.free_engine {
         let letters: Vec<char> = labels
             .iter()
             .map(|l| l.letter().to_ascii_lowercase())
@@ -273,6 +283,7 @@ impl SurveyArgs {
                 Variant::UnilateralKnee,
                 Variant::LockAngle,
                 Variant::HeelPad,
+                Variant::HeelPadSpringAnkle,
             ],
             flows: 16,
             candidates: 3,

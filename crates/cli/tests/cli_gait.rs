@@ -45,6 +45,45 @@ fn the_gait5_preset_by_its_sequence() {
     assert!(v["specific_resistance"].as_f64().unwrap() > 0.0);
 }
 
+/// `--scuff-depth`: the gait-5 orbit's swing toe passes under the ground in `D` (the margin
+/// ignores it by default, as the free engine allows it); allowed only 5 mm, that scuff binds,
+/// by the depth the free engine reports for the same step less 5 mm.
+#[test]
+fn a_scuff_deeper_than_allowed_binds_the_margin() {
+    let v = json(&[
+        "gait",
+        "--preset",
+        "gait5",
+        "--sequence",
+        GAIT5,
+        "--scuff-depth",
+        "0.005",
+        "--json",
+    ]);
+    assert_eq!(v["converged"], true);
+    assert_eq!(v["binding"], "D: toe2 scuff", "{v}");
+    let margin = v["margin"].as_f64().unwrap();
+    let sim = json(&["simulate", "--preset", "gait5", "--steps", "1", "--json"]);
+    let depth = sim["steps"][0]["max_scuff_depth"].as_f64().unwrap();
+    assert!(depth > 0.005, "{depth}");
+    // Over the leg length (1 l): 5 mm less the free engine's depth, to the sampling of both.
+    assert!(
+        (margin - (0.005 - depth)).abs() < 1e-4,
+        "{margin} vs {depth}"
+    );
+    let (code, _, err) = biped(&[
+        "gait",
+        "--preset",
+        "gait5",
+        "--sequence",
+        GAIT5,
+        "--scuff-depth",
+        "-1",
+    ]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--scuff-depth"), "{err}");
+}
+
 #[test]
 fn the_compass_gait_by_its_sequence_and_out_writes_a_runnable_configuration() {
     let dir = std::env::temp_dir().join(format!("biped-cli-gait-{}", std::process::id()));

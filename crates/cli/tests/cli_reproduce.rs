@@ -77,7 +77,7 @@ fn full_reproduction_computes_the_survey_the_branch_map_and_the_velocity_march()
     assert!(dir.join("survey.json").exists());
     let survey: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("survey.json")).unwrap()).unwrap();
-    assert_eq!(survey.as_array().map(Vec::len), Some(120));
+    assert_eq!(survey.as_array().map(Vec::len), Some(135));
     assert_eq!(
         report.matches("imposed sequence: ").count(),
         5,

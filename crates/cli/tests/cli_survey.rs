@@ -113,7 +113,7 @@ fn the_heel_pad_and_the_free_engine_control_run_in_the_free_engine() {
             "--mass",
             "4",
             "--variants",
-            "paper,heel-pad",
+            "paper,heel-pad,heel-pad-spring-ankle",
             "--free-engine",
             "--flows",
             "2",
@@ -130,7 +130,7 @@ fn the_heel_pad_and_the_free_engine_control_run_in_the_free_engine() {
     assert_eq!(out, run("2"), "the same bits on 1 and 2 threads");
     let v: Value = serde_json::from_str(&out).unwrap();
     let rows = v.as_array().unwrap();
-    assert_eq!(rows.len(), 2);
+    assert_eq!(rows.len(), 3);
     for r in rows {
         assert_eq!(r["engine"], "free");
         assert_eq!(r["flows"], 2);
