@@ -393,7 +393,7 @@ fn report(res: &StudyResult, ev: &Evidence, seconds: f64) -> String {
             if let Ok(s) = &run.summary {
                 if s.max_scuff_depth > 0.0 {
                     w.push_str(&format!(
-                        "; its swing foot passes {:.1} mm under the ground at most (scuffing, which the paper allows; a heel pad makes it a contact)",
+                        "; its swing foot passes {:.1} mm under the ground at most (scuffing, which the paper allows; `biped gait --scuff-depth` counts it)",
                         1e3 * s.max_scuff_depth
                     ));
                 }
