@@ -10,9 +10,9 @@ use std::path::PathBuf;
 
 use clap::Args;
 use contact_phases::record::sequence_text;
-use contact_phases::section::section_names;
+use contact_phases::section::{has_memory, section_names};
 use contact_phases::sequence::SequenceSpec;
-use contact_phases::{section_from_state, ContactKind, PaperLabel, Simulator, WalkerConfig};
+use contact_phases::{section_from_state, PaperLabel, Simulator, WalkerConfig};
 use gait_search::imposed::{
     best_margin, march_targets, solve_imposed, BestMarginOptions, ImposedWalker, MarginOptions,
     Target, TargetMarch, TargetMarchEnd, TargetMarchOptions,
@@ -460,8 +460,7 @@ pub fn gait(args: &GaitArgs) -> Result<(String, bool), UserError> {
     };
     let (gait_cfg, section, values) = orbit_config(&model, &cfg, &free, &orbit)?;
     let (trailing, z) = (gait_cfg.start.trailing, gait_cfg.start.z.clone());
-    let memory =
-        trailing == ContactKind::Flat && z.len() == section_names(ContactKind::Flat, true).len();
+    let memory = has_memory(trailing, z.len());
     let names: Vec<String> = section_names(trailing, memory)
         .iter()
         .map(|s| s.to_string())
@@ -625,8 +624,7 @@ pub(crate) fn free_engine_check(
     let free_sim = Simulator::new(gait_cfg.clone()).map_err(user)?;
     let w = free_sim.walker().clone();
     let (trailing, z) = section_from_state(&w, section);
-    let memory =
-        trailing == ContactKind::Flat && z.len() == section_names(ContactKind::Flat, true).len();
+    let memory = has_memory(trailing, z.len());
     let walked = free_sim.step(section).ok();
     let failure = walked.as_ref().and_then(|(rec, _)| {
         rec.failure

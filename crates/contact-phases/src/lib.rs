@@ -101,7 +101,7 @@ pub use record::{
     StepRecord, GAITS,
 };
 pub use section::{
-    section_from_state, section_names, state_from_section, FullState, MAX_STATE_VALUE,
+    has_memory, section_from_state, section_names, state_from_section, FullState, MAX_STATE_VALUE,
 };
 pub use sim::{Simulation, Simulator, Walk, MAX_INTEGRATOR_STEPS};
 pub use step::SampleSink;

@@ -55,6 +55,13 @@ pub fn section_names(trailing: ContactKind, memory: bool) -> Vec<&'static str> {
     }
 }
 
+/// Whether a section state of `len` coordinates with this trailing contact carries the
+/// trailing ankle's mode-3 memory ([`section_names`]: only a flat trailing foot can, and then
+/// it has the memory's two coordinates more).
+pub fn has_memory(trailing: ContactKind, len: usize) -> bool {
+    trailing == ContactKind::Flat && len == section_names(ContactKind::Flat, true).len()
+}
+
 fn bad(reason: StartError) -> PhaseError {
     PhaseError::InvalidStart { reason }
 }

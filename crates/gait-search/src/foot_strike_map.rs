@@ -11,7 +11,7 @@
 //!
 //! [`StepRecord::section`]: contact_phases::StepRecord::section
 
-use contact_phases::{section_names, ContactKind, PhaseError, Simulator, WalkerConfig};
+use contact_phases::{has_memory, section_names, ContactKind, PhaseError, Simulator, WalkerConfig};
 
 use crate::jacobian::{JacobianError, Linearization};
 use crate::map::{check_section, MapFailure, MapStep, StepMap};
@@ -79,7 +79,7 @@ impl WalkerMap {
         let memory = trailing == ContactKind::Flat
             && options.memory.unwrap_or(
                 trailing == config.start.trailing
-                    && config.start.z.len() == section_names(ContactKind::Flat, true).len(),
+                    && has_memory(config.start.trailing, config.start.z.len()),
             );
         let sim = Simulator::new(config)?;
         Ok(WalkerMap {
@@ -153,8 +153,7 @@ impl StepMap for WalkerMap {
             });
         };
         let reached = next.hybrid.contact[1].kind();
-        let reached_memory = reached == ContactKind::Flat
-            && section.len() == section_names(ContactKind::Flat, true).len();
+        let reached_memory = has_memory(reached, section.len());
         if reached != self.trailing || reached_memory != self.memory || section.len() != z.len() {
             return Err(MapFailure::SectionChanged {
                 expected: Self::section_label(self.trailing, self.memory),

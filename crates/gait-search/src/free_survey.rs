@@ -29,7 +29,7 @@
 //! construction (a contact that would pull is released). What it shows is bounded by what it
 //! searched (the options are in the result's caller); finding nothing is not a proof.
 
-use contact_phases::section::{section_from_state, section_names};
+use contact_phases::section::{has_memory, section_from_state, section_names};
 use contact_phases::{ContactKind, PhaseError, Simulator, WalkerConfig};
 
 use crate::imposed::survey::Rng;
@@ -177,8 +177,7 @@ pub fn free_survey(
     let base = Simulator::new(cfg.clone())?;
     let trailing = cfg.start.trailing;
     let z0 = cfg.start.z.clone();
-    let memory =
-        trailing == ContactKind::Flat && z0.len() == section_names(ContactKind::Flat, true).len();
+    let memory = has_memory(trailing, z0.len());
     let names = section_names(trailing, memory);
     let mass = cfg.walker.total_mass;
     let mut rng = Rng::new(opts.seed);
@@ -256,8 +255,7 @@ pub fn free_survey(
     };
     for (fc, p, tr, ze) in following.into_iter().take(opts.candidates) {
         out.solves += 1;
-        let memory =
-            tr == ContactKind::Flat && ze.len() == section_names(ContactKind::Flat, true).len();
+        let memory = has_memory(tr, ze.len());
         let map_opts = WalkerMapOptions {
             trailing: Some(tr),
             memory: Some(memory),
