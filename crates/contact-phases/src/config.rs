@@ -155,8 +155,8 @@ pub enum HeelStrikeKnee {
 /// rigid rule (the heel's impulse would pull, so the rigid engine makes it no impact and the
 /// heel scuffs on under the floor, as MODEL.md 6 allows): the pad replaces the heel-strike's
 /// impact, not the rigid rule's grazes. (Without this exception the mid-swing graze of the
-/// `gait5` preset's straight-kneed swing leg became a pad contact and no step walked gait 5:
-/// docs/gait-survey.md.) In the pad phase: with the penetration `d = -y_heel > 0`,
+/// `gait5` preset's straight-kneed swing leg became a pad contact, and from that preset no
+/// step walked gait 5 with any of the 18 pads and ankle rules tried: docs/gait-survey.md.) In the pad phase: with the penetration `d = -y_heel > 0`,
 /// `F_n = k d^1.5 (1 + c dd/dt)` (clipped at 0: a pad never pulls), and Coulomb friction
 /// regularized, `F_t = -mu F_n v_t / sqrt(v_t^2 + v_s^2)` (`v_t` the heel's sliding speed,
 /// `v_s` = `slip_speed`): a smooth law the integrator resolves, which slides at any speed well

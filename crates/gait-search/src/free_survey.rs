@@ -25,9 +25,11 @@
 //!    classified as the gait is the result (exactly or not, as it says), with its Floquet multipliers, velocity, step length and specific
 //!    resistance.
 //!
-//! There is no admissibility margin: every step of the free engine is admissible by
-//! construction (a contact that would pull is released). What it shows is bounded by what it
-//! searched (the options are in the result's caller); finding nothing is not a proof.
+//! There is no admissibility margin: the free engine's contacts are admissible by
+//! construction (a contact that would pull is released), though it lets a swing foot scuff
+//! under the ground as MODEL.md 6 allows (the step record reports the depth). What it shows
+//! is bounded by what it searched (the options are in the result's caller); finding nothing
+//! is not a proof.
 
 use contact_phases::section::{has_memory, section_from_state, section_names};
 use contact_phases::{ContactKind, PhaseError, Simulator, WalkerConfig};
