@@ -176,7 +176,7 @@ pub fn free_survey(
             reason: "needs one torque per letter",
         });
     }
-    let base = Simulator::new(cfg.clone())?;
+    cfg.validate()?;
     let trailing = cfg.start.trailing;
     let z0 = cfg.start.z.clone();
     let memory = has_memory(trailing, z0.len());
@@ -236,7 +236,7 @@ pub fn free_survey(
                 count(seq.to_string());
                 if rec.gait.gait == Some(gait) {
                     exact += usize::from(rec.gait.exact);
-                    let (tr, ze) = section_from_state(base.walker(), &end);
+                    let (tr, ze) = section_from_state(sim.walker(), &end);
                     following.push((fc, p, tr, ze));
                 }
             }
