@@ -32,7 +32,7 @@ use biped_model::{
 };
 use integrators::{Direction, Guard, System};
 
-use crate::config::{Arming, HeelPad, HipSchedule, TouchdownRule};
+use crate::config::{Arming, ArrivalAnkle, HeelPad, HipSchedule, TouchdownRule};
 use crate::hybrid::{contact_points, AnkleMode, FootContact, FootPoint, HybridState, KneeState};
 
 /// The swing foot is armed once its ankle is `ARM_MARGIN * l` ahead of the stance ankle. For
@@ -75,6 +75,24 @@ pub struct PadContext {
 }
 
 impl PadContext {
+    /// The pad phase of a touchdown of the swing heel on `pad`: its arriving ankle a spring
+    /// if the walker has flat feet and `sim.arrival_ankle` (`arrival`) makes it one there
+    /// (`Spring`; `RigidUnlessTrailingFlat` with the trailing foot flat), else held rigid.
+    pub fn at_touchdown(
+        pad: HeelPad,
+        walker: &Walker,
+        arrival: ArrivalAnkle,
+        trailing_flat: bool,
+    ) -> PadContext {
+        let spring_ankle = walker.coords().foot(Leg::Two).is_some()
+            && match arrival {
+                ArrivalAnkle::Rigid => false,
+                ArrivalAnkle::RigidUnlessTrailingFlat => trailing_flat,
+                ArrivalAnkle::Spring => true,
+            };
+        PadContext { pad, spring_ankle }
+    }
+
     /// The constraint set of `h` during the pad phase: `h`'s, without the swing foot's lock to
     /// its shank if the ankle is a spring.
     pub fn constraints(

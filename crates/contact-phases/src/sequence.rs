@@ -55,7 +55,7 @@
 
 use std::fmt;
 
-use biped_model::{FeetKind, Leg, Walker};
+use biped_model::{FeetKind, Leg, Point, Walker};
 
 use crate::event::EventKind;
 use crate::hybrid::{
@@ -191,6 +191,11 @@ pub enum Transition {
     Release(Vec<Released>),
     /// An impact (eq. 15) with the post-impact contact set imposed.
     Impact(Impact),
+    /// The swing heel (leg 2) reaching the ground on its compliant pad (`sim.heel_pad`,
+    /// MODEL.md 6b variant 5): no impulse; the next segment is the pad phase, whose
+    /// transition is the heel-strike it replaces, made once the heel has settled (the rigid
+    /// contact's hand-over). Only [`SequenceSpec::with_heel_pad`] makes it.
+    PadContact,
 }
 
 /// An impact of an imposed sequence.
@@ -363,8 +368,9 @@ impl SequenceSpec {
     pub fn text(&self) -> String {
         let mut out: Vec<String> = Vec::new();
         let mut last_item = usize::MAX;
-        for (seg, tr) in self.segments.iter().zip(&self.transitions) {
-            if seg.item != last_item {
+        for (i, (seg, tr)) in self.segments.iter().zip(&self.transitions).enumerate() {
+            // A pad phase is printed as the heel-strike it replaces, by its hand-over.
+            if seg.item != last_item && !self.on_pad(i) {
                 out.push(seg.label.to_string());
                 last_item = seg.item;
             }
@@ -397,9 +403,69 @@ impl SequenceSpec {
                     }
                     ImpactKind::Touchdown { leg, point } => EventKind::Touchdown(point.point(leg)),
                 },
+                Transition::PadContact => EventKind::PadContact(Point::Heel(Leg::Two)),
             });
         }
         out
+    }
+
+    /// The same sequence with the swing heel touching down on a compliant pad (`sim.heel_pad`,
+    /// MODEL.md 6b variant 5), as the free engine runs it: every heel-strike of the swing foot
+    /// from the air (`F`, `G`; not a foot-strike) becomes a [`Transition::PadContact`] into a
+    /// pad phase of the same contacts (the heel held by the pad's force, not by a constraint),
+    /// ended by the heel-strike itself, the rigid contact's hand-over once the heel has
+    /// settled. The printed text is unchanged ([`SequenceSpec::text`]). A sequence with no
+    /// such heel-strike, or with its pad phases already, is returned as it is.
+    pub fn with_heel_pad(&self) -> SequenceSpec {
+        if self.has_pad() {
+            return self.clone();
+        }
+        let mut out = SequenceSpec {
+            start: self.start,
+            start_released: self.start_released.clone(),
+            segments: Vec::with_capacity(self.segments.len() + 1),
+            transitions: Vec::with_capacity(self.transitions.len() + 1),
+        };
+        for (seg, tr) in self.segments.iter().zip(&self.transitions) {
+            out.segments.push(*seg);
+            let heel_strike = matches!(
+                tr,
+                Transition::Impact(Impact {
+                    kind: ImpactKind::Touchdown {
+                        leg: Leg::Two,
+                        point: FootPoint::Heel,
+                    },
+                    foot_strike: false,
+                    ..
+                })
+            ) && seg.shape.contacts[1] == ContactKind::Air;
+            if heel_strike {
+                out.transitions.push(Transition::PadContact);
+                out.segments.push(Segment {
+                    label: match tr {
+                        Transition::Impact(imp) => imp.label,
+                        _ => seg.label,
+                    },
+                    item: seg.item + 1,
+                    shape: seg.shape,
+                });
+            }
+            out.transitions.push(tr.clone());
+        }
+        out
+    }
+
+    /// Whether segment `i` is a pad phase: the one a [`Transition::PadContact`] leads into
+    /// ([`SequenceSpec::with_heel_pad`]).
+    pub fn on_pad(&self, i: usize) -> bool {
+        i > 0 && matches!(self.transitions.get(i - 1), Some(Transition::PadContact))
+    }
+
+    /// Whether the sequence has a pad phase.
+    pub fn has_pad(&self) -> bool {
+        self.transitions
+            .iter()
+            .any(|t| matches!(t, Transition::PadContact))
     }
 }
 

@@ -45,6 +45,7 @@ fn spec_events(spec: &SequenceSpec) -> Vec<(String, Vec<String>)> {
         sets.push(match t {
             Transition::Release(set) => names(set),
             Transition::Impact(imp) => names(&imp.released),
+            Transition::PadContact => Vec::new(),
         });
     }
     spec.event_kinds()
@@ -281,4 +282,44 @@ fn the_sequences_of_random_steps_read_back_and_predict_their_events() {
         distinct.len()
     );
     assert!(checked > 50, "{checked} finished steps");
+}
+
+/// With a heel pad the swing heel's heel-strike from the air becomes a pad contact into a pad
+/// phase of the same contacts, ended by the heel-strike itself (the hand-over); the printed
+/// text does not change, the events are the free engine's (`pad-contact heel2`, then
+/// `touchdown heel2`), and doing it twice changes nothing. A sequence with no heel-strike is
+/// left alone.
+#[test]
+fn a_heel_strike_on_a_pad_is_a_pad_phase_ended_by_the_heel_strike() {
+    let w = Walker::new(WalkerConfig::preset("gait5").unwrap().walker).unwrap();
+    for (text, strike) in [("B C D E G I J M", "G"), ("B C D F H I J M", "F")] {
+        let spec = SequenceSpec::parse(text, &w).unwrap();
+        let pad = spec.with_heel_pad();
+        assert_eq!(pad.segments.len(), spec.segments.len() + 1, "{text}");
+        assert_eq!(pad.transitions.len(), spec.transitions.len() + 1, "{text}");
+        assert_eq!(pad.text(), text);
+        assert!(pad.has_pad() && !spec.has_pad());
+        let k = (0..pad.segments.len()).find(|&i| pad.on_pad(i)).unwrap();
+        assert_eq!(
+            (0..pad.segments.len()).filter(|&i| pad.on_pad(i)).count(),
+            1,
+            "{text}: one pad phase"
+        );
+        assert_eq!(pad.transitions[k - 1], Transition::PadContact);
+        assert_eq!(pad.segments[k].label.to_string(), strike);
+        assert_eq!(pad.segments[k].shape, pad.segments[k - 1].shape);
+        assert_eq!(
+            pad.transitions[k],
+            spec.transitions[k - 1],
+            "the heel-strike"
+        );
+        let kinds: Vec<String> = pad.event_kinds().iter().map(|e| e.to_string()).collect();
+        let at = kinds.iter().position(|e| e == "pad-contact heel2").unwrap();
+        assert_eq!(kinds[at + 1], "touchdown heel2", "{text}: {kinds:?}");
+        assert_eq!(pad.with_heel_pad(), pad, "idempotent");
+    }
+    // A point-foot walker has no heel: the compass gait's sequence is left as it is.
+    let cw = Walker::new(WalkerConfig::preset("compass-gait").unwrap().walker).unwrap();
+    let spec = SequenceSpec::parse("*[Point,Air,none] *touchdown(foot2)", &cw).unwrap();
+    assert_eq!(spec.with_heel_pad(), spec);
 }

@@ -454,7 +454,7 @@ fn the_new_contact_rule_checks_only_the_arriving_impulse() {
             ImpactKind::Touchdown { leg, point } => Some(point.point(leg)),
             ImpactKind::KneeLock => None,
         },
-        Transition::Release(_) => None,
+        Transition::Release(_) | Transition::PadContact => None,
     };
     assert!(spec
         .transitions

@@ -5,7 +5,7 @@
 use biped_model::{Leg, ModelError, Point};
 
 use super::{event, StepRun};
-use crate::config::{ArrivalAnkle, HeelPad, SectionEvent};
+use crate::config::{HeelPad, SectionEvent};
 use crate::event::EventKind;
 use crate::hybrid::{AnkleMode, FootContact, FootPoint, KneeState};
 use crate::impact::{arrival, impact_label, reset_foot, resolve_impact, ImpactOptions};
@@ -43,17 +43,12 @@ impl StepRun<'_> {
             self.st.hybrid.knee = KneeState::Latched;
         }
         let trailing_flat = matches!(self.st.hybrid.contact[0], FootContact::Flat { .. });
-        let spring_ankle = w.coords().foot(Leg::Two).is_some()
-            && match sim.config.sim.arrival_ankle {
-                ArrivalAnkle::Rigid => false,
-                ArrivalAnkle::RigidUnlessTrailingFlat => trailing_flat,
-                ArrivalAnkle::Spring => true,
-            };
-        if spring_ankle {
+        let ctx = PadContext::at_touchdown(pad, w, sim.config.sim.arrival_ankle, trailing_flat);
+        if ctx.spring_ankle {
             self.st.hybrid.ankle[1] = AnkleMode::Loading;
         }
         let label = impact_label(&self.st.hybrid, Leg::Two, FootPoint::Heel, false);
-        self.pad = Some((PadContext { pad, spring_ankle }, label));
+        self.pad = Some((ctx, label));
         let released = self.settle()?;
         self.events
             .push(event(self.rel_t(), EventKind::PadContact(heel), released));

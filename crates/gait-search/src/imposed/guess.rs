@@ -6,10 +6,15 @@ use biped_model::{Leg, RowId};
 use contact_phases::impact::release_unilateral;
 use contact_phases::phase_system::ARM_MARGIN;
 use contact_phases::sequence::{ImpactKind, Released, SequenceSpec, Transition};
-use contact_phases::{AnkleMode, ContactKind, FullState, PaperLabel};
+use contact_phases::{AnkleMode, ContactKind, EventKind, FullState, PaperLabel};
 
 use super::{GuidedStop, ImposedError, ImposedWalker};
 use crate::shooting::{Orbit, Segments};
+
+/// The guided flow's scan step in a pad phase, s.
+pub const PAD_SCAN_STEP: f64 = 1e-4;
+/// The guided flow's longest pad phase, s.
+pub const PAD_SCAN_HORIZON: f64 = 0.25;
 
 impl ImposedWalker {
     /// Make `orbit` continuous by shooting forward: each segment's start state (after the
@@ -144,7 +149,10 @@ impl ImposedWalker {
         let times: Vec<f64> = record
             .events
             .iter()
-            .filter(|e| e.kind.changes_constraints())
+            .filter(|e| {
+                e.kind.changes_constraints()
+                    || matches!(e.kind, EventKind::PadContact(_)) && self.spec.has_pad()
+            })
             .map(|e| e.t)
             .collect();
         let skip = usize::from(!self.spec.start_released.is_empty());
@@ -200,7 +208,8 @@ impl ImposedWalker {
     /// `1e-12` s; the transition is then applied as imposed, whatever the signs the free
     /// engine's rules would see. Only periodicity is left unsatisfied: the distance between
     /// the state the last transition leads to and the start is returned with the orbit.
-    /// Durations are searched in steps of `dt` up to `t_max` per segment.
+    /// Durations are searched in steps of `dt` up to `t_max` per segment (a pad phase's in
+    /// steps of at most [`PAD_SCAN_STEP`] up to at most [`PAD_SCAN_HORIZON`]).
     pub fn guided(
         &mut self,
         start: &FullState,
@@ -224,7 +233,7 @@ impl ImposedWalker {
         {
             let w = self.walker();
             let mut s0 = self.state(w, first, &x)?;
-            Self::project(w, &mut s0, &mut biped_model::Workspace::new())?;
+            self.project(w, first, &mut s0, &mut biped_model::Workspace::new())?;
             self.coords(&s0, &mut x);
         }
         let mut orbit = Orbit {
@@ -242,14 +251,18 @@ impl ImposedWalker {
             let rising = match &self.spec.transitions[i] {
                 Transition::Impact(imp) => imp.kind == ImpactKind::KneeLock,
                 Transition::Release(set) => set.first() == Some(&Released::Knee),
+                Transition::PadContact => false,
             };
             // A swing foot arriving from the air strikes only once armed (its ankle ahead of
             // the stance ankle, MODEL.md 6) and coming down (`descend`): before that, passing
             // under the ground is scuffing.
-            let swing_touchdown = matches!(
-                &self.spec.transitions[i],
-                Transition::Impact(imp) if matches!(imp.kind, ImpactKind::Touchdown { leg: Leg::Two, .. })
-            ) && self.spec.segments[i].shape.contacts[1] == ContactKind::Air;
+            let swing_touchdown = match &self.spec.transitions[i] {
+                Transition::Impact(imp) => {
+                    matches!(imp.kind, ImpactKind::Touchdown { leg: Leg::Two, .. })
+                }
+                Transition::PadContact => true,
+                Transition::Release(_) => false,
+            } && self.spec.segments[i].shape.contacts[1] == ContactKind::Air;
             let arm = ARM_MARGIN * self.walker().params().leg_length;
             let before = |(g, ahead): (f64, f64)| -> bool {
                 if rising {
@@ -266,14 +279,23 @@ impl ImposedWalker {
                     ImpactKind::Touchdown { leg, point } => Some(point.point(leg)),
                     ImpactKind::KneeLock => None,
                 },
-                Transition::Release(_) => None,
+                Transition::Release(_) | Transition::PadContact => None,
             };
+            // A pad contact where the rigid heel-strike's impulse would pull is a graze too:
+            // the free engine puts the heel on its pad only where it pushes.
+            let pad_contact = matches!(self.spec.transitions[i], Transition::PadContact);
             let grazes = |t: f64| -> bool {
-                let Some(pt) = arriving else { return false };
+                if arriving.is_none() && !pad_contact {
+                    return false;
+                }
                 let mut tr = super::Trace::default();
                 if self.shot(i, &xi, t, p, true, Some((&mut tr, 2))).is_err() {
                     return false;
                 }
+                if pad_contact {
+                    return tr.pad_impulse.is_some_and(|v| v < 0.0);
+                }
+                let Some(pt) = arriving else { return false };
                 tr.impact.is_some_and(|imp| {
                     imp.impulses
                         .iter()
@@ -287,6 +309,14 @@ impl ImposedWalker {
             };
             // One sampled flow over `t_max` (shorter if the flow fails on the way), scanned
             // for the first crossing in the guard's direction.
+            // A pad phase ends where the heel's speed dips under the settling speed, a dip
+            // of well under a millisecond (MODEL.md 6b variant 5): it is scanned finer, over
+            // a shorter horizon.
+            let (dt, t_max) = if self.spec.on_pad(i) {
+                (dt.min(PAD_SCAN_STEP), t_max.min(PAD_SCAN_HORIZON))
+            } else {
+                (dt, t_max)
+            };
             let mut horizon = t_max;
             let samples = loop {
                 let n = ((horizon / dt).ceil() as usize).max(2);

@@ -26,10 +26,9 @@
 //! (flat feet; `2 (2n + n)` without) and `2 dim(x)` of `S`, against `2 (dim(x) + 1)` shots
 //! for differences of whole shots.
 
-use contact_phases::phase_system::{hip_torque, WORK_INTEGRALS};
 use contact_phases::reset_jacobian::{guard_gradient, phase_velocity, saltation};
 use contact_phases::variational::{variational_solver, VariationalPhase, HEEL_OFF_ROWS};
-use contact_phases::{AnkleMode, FullState, GuardKind, PhaseSystem, Simulator};
+use contact_phases::{AnkleMode, FullState, GuardKind, Simulator};
 use integrators::{Advance, SolverOptions, Stepper};
 use nalgebra::DMatrix;
 
@@ -160,10 +159,9 @@ impl ImposedWalker {
         let me = 2 * n + HEEL_OFF_ROWS;
         let k = phi0.ncols();
         let schedule = self.schedule(p);
-        let popts = sim.phase_options();
-        let hip = hip_torque(w, &schedule, &s.hybrid);
         let base = SolverOptions::from(&sim.config().sim);
-        let dim = 2 * n + WORK_INTEGRALS;
+        // The phase state: (q, qdot) and the work integrals (one more in a pad phase).
+        let dim = integrators::System::dim(&self.system(sim, i, &s.hybrid, &schedule)?);
         let total = dim + me * k;
         let mut solver = variational_solver(&base, dim, total)?;
         let mut phi = phi0.clone();
@@ -176,7 +174,7 @@ impl ImposedWalker {
         };
         // Each pass integrates one mode of the ankles, to `t` or to the next switch.
         for _ in 0..8 {
-            let sys = PhaseSystem::new(w, &s.hybrid, hip, &popts)?;
+            let sys = self.system(sim, i, &s.hybrid, &schedule)?;
             let mut vf = Flow::new(VariationalPhase::new(sys, k));
             if vf.sys.phase_dim() != dim {
                 return Err(biped_model::ModelError::DimensionMismatch {
@@ -221,7 +219,7 @@ impl ImposedWalker {
                     let g = with_zeros(guard_gradient(vf.sys.phase(), kind, &xm)?);
                     let fm = with_zeros(phase_velocity(vf.sys.phase_mut(), &xm)?);
                     s.hybrid.ankle[leg.index()] = AnkleMode::Stiff;
-                    let mut next = PhaseSystem::new(w, &s.hybrid, hip, &popts)?;
+                    let mut next = self.system(sim, i, &s.hybrid, &schedule)?;
                     let fp = with_zeros(phase_velocity(&mut next, &xm)?);
                     let (_, salt) = saltation(&DMatrix::identity(me, me), &g, &fm, &fp)?;
                     phi = salt * phi;

@@ -42,6 +42,14 @@
 //! rule would release them in that order (it lets go the most negative first): a positive
 //! margin there is confirmed by the free engine's step.
 //!
+//! With a heel pad (MODEL.md 6b variant 5, a pad phase in the sequence): at the pad contact,
+//! the swing heel's impulse in the rigid heel-strike the pad replaces (the free engine puts
+//! the heel on its pad only where it pushes; else the touchdown is a graze), over
+//! `M sqrt(g l)`; during the pad phase, the heel's depth in its pad over `l` (it must stay
+//! loaded until it settles) and the height of the swing toe; at the hand-over to the rigid
+//! contact, the impact's conditions as above but over `M v_s` and `v_s`, the pad's settling
+//! speed (the velocity that impact resolves), so that their signs stay visible.
+//!
 //! The minimum is located on the samples and refined by a parabola through the smallest and
 //! its neighbours.
 
@@ -50,11 +58,8 @@ use std::fmt;
 use biped_model::{Leg, ModelError, Point, RowId, Walker};
 use contact_phases::hybrid::contact_points;
 use contact_phases::impact::Unilateral;
-use contact_phases::phase_system::hip_torque;
 use contact_phases::sequence::{ImpactKind, Released, Transition};
-use contact_phases::{
-    ContactKind, FootPoint, FullState, ImpulseRule, KneeState, PhaseLabel, PhaseSystem,
-};
+use contact_phases::{ContactKind, FootPoint, FullState, ImpulseRule, KneeState, PhaseLabel};
 
 use super::{ImposedError, ImposedWalker, Trace};
 use crate::shooting::Orbit;
@@ -104,6 +109,9 @@ pub enum Quantity {
     ReleaseImpulse(Point),
     /// The knee stop's impulse in the solve that still holds it, when an impact lets it go.
     KneeReleaseImpulse,
+    /// How deep the swing heel is in its pad during a pad phase (it must stay loaded until
+    /// it settles; back at 0 it has left the pad).
+    PadDepth(Point),
 }
 
 impl fmt::Display for Quantity {
@@ -121,6 +129,7 @@ impl fmt::Display for Quantity {
             Quantity::KneeSeparation => write!(f, "knee2 separation"),
             Quantity::ReleaseImpulse(p) => write!(f, "{} release impulse", p.name()),
             Quantity::KneeReleaseImpulse => write!(f, "knee2 release impulse"),
+            Quantity::PadDepth(p) => write!(f, "{} pad depth", p.name()),
         }
     }
 }
@@ -219,7 +228,6 @@ impl ImposedWalker {
         let prm = w.params();
         let (m, g, l) = (prm.total_mass, prm.gravity, prm.leg_length);
         let n = opts.samples.max(2);
-        let popts = simc.phase_options();
         let schedule = self.schedule(&orbit.p);
         let segs = self.spec.segments.len();
         let mut entries = Vec::new();
@@ -250,10 +258,13 @@ impl ImposedWalker {
                         });
                     }
                 }
+                // A pad phase ends when the heel has settled: nothing falls to zero.
+                Transition::Impact(_) if self.spec.on_pad(i) => {}
                 Transition::Impact(imp) => end_q.push(match imp.kind {
                     ImpactKind::KneeLock => Quantity::KneeFlexion,
                     ImpactKind::Touchdown { leg, point } => Quantity::Height(point.point(leg)),
                 }),
+                Transition::PadContact => end_q.push(Quantity::Height(Point::Heel(Leg::Two))),
             }
             // What was let go at its start, and how.
             // What was let go at its start, and the order in which it leaves.
@@ -272,8 +283,13 @@ impl ImposedWalker {
                         let order = if new_contact { 2 } else { 1 };
                         imp.released.iter().map(|r| (*r, order)).collect()
                     }
+                    Transition::PadContact => Vec::new(),
                 }
             };
+            let pad = self.spec.on_pad(i);
+            let heel2 = Point::Heel(Leg::Two);
+            // The heel enters its pad with a velocity: its depth grows like t.
+            let pad_start = pad.then_some((Quantity::PadDepth(heel2), 1));
             let start_q: Vec<(Quantity, i32)> = start_set
                 .iter()
                 .map(|&(r, order)| {
@@ -283,6 +299,7 @@ impl ImposedWalker {
                     };
                     (q, order)
                 })
+                .chain(pad_start)
                 .collect();
             let ends = |q: Quantity| Ends {
                 start: start_q
@@ -300,8 +317,7 @@ impl ImposedWalker {
                 };
             let ns = trace.samples.len() - 1;
             for (k, (t, st)) in trace.samples.iter().enumerate() {
-                let hip = hip_torque(w, &schedule, &st.hybrid);
-                let mut sys = PhaseSystem::new(w, &st.hybrid, hip, &popts)?;
+                let mut sys = self.system(&simc, i, &st.hybrid, &schedule)?;
                 let y: Vec<f64> = st.q.iter().chain(&st.qd).copied().collect();
                 sys.solve_at(&y)?;
                 let lam = sys.multipliers().to_vec();
@@ -350,7 +366,12 @@ impl ImposedWalker {
                     for &pt in free {
                         let p = pt.point(leg);
                         let h = w.position(p, &st.q)?[1];
-                        if contact == ContactKind::Air {
+                        if pad && p == heel2 {
+                            record(Quantity::PadDepth(p), -h / l);
+                        } else if pad && leg == Leg::Two {
+                            // On its pad the heel holds the foot: its toe must stay up.
+                            record(Quantity::Height(p), h / l);
+                        } else if contact == ContactKind::Air {
                             scuff = scuff.max(-h);
                             if opts.scuff_depth.is_finite() {
                                 record(Quantity::Scuff(p), (h + opts.scuff_depth) / l);
@@ -372,6 +393,19 @@ impl ImposedWalker {
                     });
                 }
             }
+            // A pad contact: the rigid heel-strike it replaces must not be a graze.
+            if let (Transition::PadContact, Some(v)) =
+                (&self.spec.transitions[i], trace.pad_impulse)
+            {
+                let ps = (g * l).sqrt();
+                entries.push(MarginEntry {
+                    segment: i,
+                    label: self.spec.segments[(i + 1) % segs].label,
+                    quantity: Quantity::Impulse(heel2),
+                    value: v / (m * ps),
+                    t: t0 + tt,
+                });
+            }
             // The impact at the end.
             if let (Transition::Impact(imp), Some(traced)) =
                 (&self.spec.transitions[i], &trace.impact)
@@ -387,7 +421,13 @@ impl ImposedWalker {
                         t: at,
                     })
                 };
-                let ps = (g * l).sqrt();
+                // A pad's hand-over resolves only the velocity left when the heel settled (its
+                // speed `settle_speed`): its impulses are over `M settle_speed`, so that their
+                // signs, which decide the free engine's hand-over, stay visible in the margin.
+                let ps = match (self.spec.on_pad(i), self.simulator().config().sim.heel_pad) {
+                    (true, Some(pad)) => pad.settle_speed,
+                    _ => (g * l).sqrt(),
+                };
                 // Under the new-contact rule only the arriving contact's sign counts (none at
                 // a knee lock).
                 let arriving = match imp.kind {

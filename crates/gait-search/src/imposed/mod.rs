@@ -24,15 +24,15 @@
 use biped_model::{Leg, ModelError, Point, RowId, Walker, Workspace};
 use contact_phases::hybrid::release;
 use contact_phases::impact::{
-    apply_released, arrival, release_unilateral, resolve_impact, swap_legs, ImpactOptions,
+    apply_released, arrival, release_unilateral, resolve_impact, swap_legs, Arrival, ImpactOptions,
     PostImpactSet, Unilateral,
 };
-use contact_phases::phase_system::hip_torque;
+use contact_phases::phase_system::{hip_torque, PadContext};
 use contact_phases::sequence::{ImpactKind, Released, SequenceSpec, Transition};
 use contact_phases::ImpulseRule;
 use contact_phases::{
-    AnkleMode, ContactKind, FootContact, FullState, GuardKind, HipSchedule, KneeState, PaperLabel,
-    PhaseSystem, Simulator,
+    AnkleMode, ContactKind, FootContact, FootPoint, FullState, GuardKind, HipSchedule, HybridState,
+    KneeState, PaperLabel, PhaseSystem, Simulator,
 };
 use integrators::{Advance, Solver, SolverOptions, Stepper};
 
@@ -128,6 +128,7 @@ pub use continuation::{
     continue_margin, MarginBranch, MarginBranchEnd, MarginContinuationError,
     MarginContinuationSpec, MarginPoint,
 };
+pub use guess::{PAD_SCAN_HORIZON, PAD_SCAN_STEP};
 pub use margin::{MarginEntry, MarginOptions, Margins, Quantity};
 pub use survey::{free_step_start, survey, Survey, SurveyOptions};
 pub use target::{march_targets, Target, TargetMarch, TargetMarchEnd, TargetMarchOptions};
@@ -223,6 +224,10 @@ struct Trace {
     samples: Vec<(f64, FullState)>,
     /// The impact at the end, if the transition is one.
     impact: Option<TracedImpact>,
+    /// At a pad contact: the swing heel's impulse in the rigid heel-strike the pad replaces
+    /// (the free engine puts the heel on its pad only where that impulse pushes; where it
+    /// pulls, the touchdown is a graze).
+    pad_impulse: Option<f64>,
 }
 
 /// An impact of a traced shot.
@@ -245,8 +250,14 @@ impl ImposedWalker {
     /// The walker of `sim` with the sequence `spec` imposed, and the hip torques of the labels
     /// `free` as free parameters (in that order). The ankle plan starts with the section's
     /// modes (the stance ankle in mode 1, the swing ankle locked) until
-    /// [`ImposedWalker::derive_plan`].
+    /// [`ImposedWalker::derive_plan`]. With a heel pad (`sim.heel_pad`) the swing heel's
+    /// heel-strikes from the air become pad phases, as in the free engine
+    /// ([`SequenceSpec::with_heel_pad`]).
     pub fn new(sim: Simulator, spec: SequenceSpec, free: Vec<PaperLabel>) -> Self {
+        let spec = match sim.config().sim.heel_pad {
+            Some(_) => spec.with_heel_pad(),
+            None => spec,
+        };
         let flat = sim.walker().coords().foot(Leg::One).is_some();
         let start = if flat {
             [AnkleMode::Loading, AnkleMode::Locked]
@@ -375,6 +386,77 @@ impl ImposedWalker {
         self.walker().coords().foot(Leg::One).is_some()
     }
 
+    /// The heel pad holding the swing heel in segment `i`, if it is a pad phase
+    /// ([`SequenceSpec::on_pad`]; the arriving ankle's rule as in the free engine,
+    /// [`PadContext::at_touchdown`]).
+    fn pad(&self, i: usize) -> Option<PadContext> {
+        if !self.spec.on_pad(i) {
+            return None;
+        }
+        let cfg = self.sim.config();
+        let trailing_flat = self.spec.segments[i].shape.contacts[0] == ContactKind::Flat;
+        Some(PadContext::at_touchdown(
+            cfg.sim.heel_pad?,
+            self.walker(),
+            cfg.sim.arrival_ankle,
+            trailing_flat,
+        ))
+    }
+
+    /// Segment `i`'s phase system in the hybrid state `h` (eq. 11): the hip torque of its
+    /// label, the pad's force on the swing heel in a pad phase.
+    fn system<'s>(
+        &self,
+        sim: &'s Simulator,
+        i: usize,
+        h: &HybridState,
+        schedule: &HipSchedule,
+    ) -> Result<PhaseSystem<'s>, ModelError> {
+        let w = sim.walker();
+        let popts = sim.phase_options();
+        match self.pad(i) {
+            None => PhaseSystem::new(w, h, hip_torque(w, schedule, h), &popts),
+            Some(ctx) => {
+                PhaseSystem::new(w, h, ctx.hip_torque(w, schedule, h), &popts)?.with_heel_pad(ctx)
+            }
+        }
+    }
+
+    /// The constraint set of segment `i` in the hybrid state `h`: `h`'s, less the swing
+    /// foot's lock to its shank in a pad phase with a spring ankle.
+    fn constraint_set(
+        &self,
+        w: &Walker,
+        i: usize,
+        h: &HybridState,
+    ) -> Result<biped_model::ConstraintSet, ModelError> {
+        match self.pad(i) {
+            Some(ctx) => ctx.constraints(w, h),
+            None => h.constraints(w),
+        }
+    }
+
+    /// The guard of segment `i`'s transition at `s` (`sys` the segment's phase system), scaled:
+    /// [`transition_guard`], or in a pad phase the heel's speed less the pad's settling speed,
+    /// over `sqrt(g l)` (the free engine's `PadSettled`).
+    fn guard_at(
+        &self,
+        w: &Walker,
+        i: usize,
+        s: &FullState,
+        sys: &mut PhaseSystem<'_>,
+    ) -> Result<f64, ModelError> {
+        match self.pad(i) {
+            Some(ctx) => {
+                let v = w.velocity(Point::Heel(Leg::Two), &s.q, &s.qd)?;
+                let prm = w.params();
+                let scale = (prm.gravity * prm.leg_length).sqrt();
+                Ok((v[0].hypot(v[1]) - ctx.pad.settle_speed) / scale)
+            }
+            None => transition_guard(w, &self.spec.transitions[i], s, sys),
+        }
+    }
+
     /// The hip schedule with the free torques `p` set.
     fn schedule(&self, p: &[f64]) -> HipSchedule {
         let mut s = self.sim.config().hip_torque;
@@ -452,8 +534,16 @@ impl ImposedWalker {
         }
     }
 
-    fn project(w: &Walker, s: &mut FullState, ws: &mut Workspace) -> Result<(), ModelError> {
-        let set = s.hybrid.constraints(w)?;
+    /// `s` projected onto segment `i`'s constraints ([`ImposedWalker::constraint_set`]):
+    /// positions, then velocities.
+    fn project(
+        &self,
+        w: &Walker,
+        i: usize,
+        s: &mut FullState,
+        ws: &mut Workspace,
+    ) -> Result<(), ModelError> {
+        let set = self.constraint_set(w, i, &s.hybrid)?;
         w.project_positions(&set, &mut s.q, 1e-12, 10, ws)?;
         w.project_velocities(&set, &s.q, &mut s.qd, ws)?;
         Ok(())
@@ -475,12 +565,10 @@ impl ImposedWalker {
         let simc = self.sim_at(p)?;
         let w = simc.walker();
         let schedule = self.schedule(p);
-        let popts = simc.phase_options();
         let mut out = Vec::with_capacity(tr.samples.len());
         for (t, st) in &tr.samples {
-            let hip = hip_torque(w, &schedule, &st.hybrid);
-            let mut sys = PhaseSystem::new(w, &st.hybrid, hip, &popts)?;
-            let g = transition_guard(w, &self.spec.transitions[i], st, &mut sys)?;
+            let mut sys = self.system(&simc, i, &st.hybrid, &schedule)?;
+            let g = self.guard_at(w, i, st, &mut sys)?;
             let ahead = w.position(Point::Ankle(Leg::Two), &st.q)?[0]
                 - w.position(Point::Ankle(Leg::One), &st.q)?[0];
             out.push((*t, g, ahead));
@@ -518,7 +606,7 @@ impl ImposedWalker {
     fn start_state(&self, w: &Walker, i: usize, x: &[f64]) -> Result<FullState, ModelError> {
         let mut ws = Workspace::new();
         let mut s = self.state(w, i, x)?;
-        Self::project(w, &mut s, &mut ws)?;
+        self.project(w, i, &mut s, &mut ws)?;
         Ok(s)
     }
 
@@ -538,12 +626,10 @@ impl ImposedWalker {
         let n = w.dof();
         let cfg = sim.config();
         let schedule = self.schedule(p);
-        let popts = sim.phase_options();
         let mut solver = Solver::new(&SolverOptions::from(&cfg.sim))?;
-        let hip = hip_torque(w, &schedule, &s.hybrid);
-        let mut sys = Flow::new(PhaseSystem::new(w, &s.hybrid, hip, &popts)?);
+        let mut sys = Flow::new(self.system(sim, i, &s.hybrid, &schedule)?);
         let mut y: Vec<f64> = s.q.iter().chain(&s.qd).copied().collect();
-        y.resize(2 * n + contact_phases::phase_system::WORK_INTEGRALS, 0.0);
+        y.resize(integrators::System::dim(&sys), 0.0);
         solver.reset(&mut sys, 0.0, &y)?;
         // Traced: stop at each sample time.
         let samples = trace.as_ref().map_or(0, |(_, n)| *n);
@@ -580,7 +666,7 @@ impl ImposedWalker {
                     y.copy_from_slice(solver.y());
                     if let GuardKind::AnkleSwitch { leg } = sys.kind(e.guard) {
                         s.hybrid.ankle[leg.index()] = AnkleMode::Stiff;
-                        sys = Flow::new(PhaseSystem::new(w, &s.hybrid, hip, &popts)?);
+                        sys = Flow::new(self.system(sim, i, &s.hybrid, &schedule)?);
                     }
                     solver.reset(&mut sys, now, &y)?;
                 }
@@ -607,9 +693,8 @@ impl ImposedWalker {
         let w = sim.walker();
         let cfg = sim.config();
         let schedule = self.schedule(p);
-        let popts = sim.phase_options();
         let mut ws = Workspace::new();
-        Self::project(w, &mut s, &mut ws)?;
+        self.project(w, i, &mut s, &mut ws)?;
         if let Some((tr, _)) = trace.as_mut() {
             let mut at = s.clone();
             at.t = t;
@@ -618,17 +703,34 @@ impl ImposedWalker {
         let lead_x = w.position(Point::Ankle(Leg::Two), &s.q)?[0];
         // The guard of the transition, scaled.
         let transition = &self.spec.transitions[i];
-        let hip = hip_torque(w, &schedule, &s.hybrid);
-        let mut sys = PhaseSystem::new(w, &s.hybrid, hip, &popts)?;
-        let guard = transition_guard(w, transition, &s, &mut sys)?;
+        let mut sys = self.system(sim, i, &s.hybrid, &schedule)?;
+        let guard = self.guard_at(w, i, &s, &mut sys)?;
         // The transition.
         match transition {
+            Transition::PadContact => {
+                if let Some((tr, _)) = trace.as_mut() {
+                    tr.pad_impulse = self.rigid_heel_impulse(sim, i, &s, &mut ws)?;
+                }
+                if w.coords().theta2s.is_some() {
+                    s.hybrid.knee = KneeState::Latched;
+                }
+                if self.pad(i + 1).is_some_and(|c| c.spring_ankle) {
+                    s.hybrid.ankle[1] = AnkleMode::Loading;
+                }
+            }
             Transition::Release(set) => {
                 for r in set {
                     release_unilateral(w, &mut s, Unilateral::from(*r));
                 }
             }
             Transition::Impact(imp) => {
+                // The hand-over from a pad: the heel put on the ground (its x kept), as the
+                // free engine does; the impact then resolves the velocity left.
+                let handover = self.spec.on_pad(i);
+                if handover {
+                    let set = heel_arrival(sim, &s)?.hybrid.constraints(w)?;
+                    w.project_positions(&set, &mut s.q, 1e-12, 10, &mut ws)?;
+                }
                 let pre = s.hybrid;
                 let mut h = pre;
                 let mut arr = None;
@@ -651,7 +753,9 @@ impl ImposedWalker {
                         h = a.hybrid;
                         let rigid = a.rigid_ankle;
                         arr = Some(a);
-                        (Some((leg, point)), rigid, from_air)
+                        // At a hand-over nothing arrives: the heel has been in contact.
+                        let arriving = (!handover).then_some((leg, point));
+                        (arriving, rigid, from_air)
                     }
                 };
                 let released: Vec<Unilateral> =
@@ -682,23 +786,11 @@ impl ImposedWalker {
                                 held.push((*u, sign * v));
                             }
                         }
-                        match *u {
-                            Unilateral::Knee => hk.knee = KneeState::Free,
-                            Unilateral::Contact(leg, pt) => {
-                                let toe = w.position(Point::Toe(leg), &s.q).unwrap_or([0.0; 2]);
-                                hk.contact[leg.index()] = release(hk.contact[leg.index()], pt, toe);
-                            }
-                        }
+                        let_go(w, &mut hk, &s.q, *u);
                     }
                 }
                 for u in by_impulse {
-                    match *u {
-                        Unilateral::Knee => h.knee = KneeState::Free,
-                        Unilateral::Contact(leg, pt) => {
-                            let toe = w.position(Point::Toe(leg), &s.q).unwrap_or([0.0; 2]);
-                            h.contact[leg.index()] = release(h.contact[leg.index()], pt, toe);
-                        }
-                    }
+                    let_go(w, &mut h, &s.q, *u);
                 }
                 if rigid.is_some_and(|l| !h.contact[l.index()].on_ground()) {
                     rigid = None;
@@ -768,6 +860,45 @@ impl ImposedWalker {
         })
     }
 
+    /// The swing heel's normal impulse in the rigid heel-strike that the pad phase after
+    /// segment `i` replaces, at `s` (the end of segment `i`): eq. (15) onto the arrival's
+    /// contacts, with the heel-strike's imposed releases under the paper's impulse rule (the
+    /// new-contact rule keeps every contact). `None` if the solve has no such row.
+    fn rigid_heel_impulse(
+        &self,
+        sim: &Simulator,
+        i: usize,
+        s: &FullState,
+        ws: &mut Workspace,
+    ) -> Result<Option<f64>, ModelError> {
+        let w = sim.walker();
+        let cfg = sim.config();
+        let a = heel_arrival(sim, s)?;
+        let mut h = a.hybrid;
+        if cfg.sim.impulse_rule != ImpulseRule::NewContact {
+            if let Some(Transition::Impact(imp)) = self.spec.transitions.get(i + 1) {
+                for r in &imp.released {
+                    let_go(w, &mut h, &s.q, Unilateral::from(*r));
+                }
+            }
+        }
+        let opts = ImpactOptions {
+            post: PostImpactSet::Imposed,
+            tol_impulse: 0.0,
+            arriving: Some((Leg::Two, FootPoint::Heel)),
+            rigid_ankle: a.rigid_ankle.filter(|l| h.contact[l.index()].on_ground()),
+        };
+        let heel = RowId::Normal(Point::Heel(Leg::Two));
+        Ok(
+            resolve_impact(w, h, &s.q, &s.qd, &opts, ws)?.and_then(|out| {
+                out.impulses
+                    .iter()
+                    .find(|(r, _)| *r == heel)
+                    .map(|(_, v)| *v)
+            }),
+        )
+    }
+
     /// The ankle plan: each segment's start modes, by shooting the segments of `orbit` in
     /// order from the first segment's modes (mode 1 at the stance foot, the swing foot locked,
     /// unless the plan already holds others), the modes each shot ends with starting the next.
@@ -789,7 +920,7 @@ impl ImposedWalker {
             reason: "no such segment",
         })?;
         let mut s = self.state(w, i, x)?;
-        Self::project(w, &mut s, &mut Workspace::new())?;
+        self.project(w, i, &mut s, &mut Workspace::new())?;
         Ok(s)
     }
 
@@ -883,6 +1014,33 @@ impl Segments for ImposedWalker {
     }
 }
 
+/// The swing heel's arrival on the ground at `s`: the contacts, knee and arriving ankle of
+/// `sim`'s rigid heel-strike ([`arrival`]).
+fn heel_arrival(sim: &Simulator, s: &FullState) -> Result<Arrival, ModelError> {
+    let cfg = sim.config();
+    arrival(
+        sim.walker(),
+        &s.hybrid,
+        &s.q,
+        Leg::Two,
+        FootPoint::Heel,
+        cfg.sim.arrival_ankle,
+        cfg.sim.heel_strike_knee,
+    )
+}
+
+/// `u` let go in the hybrid state `h` at the positions `q` (a foot on two points rolls onto
+/// the other).
+fn let_go(w: &Walker, h: &mut HybridState, q: &[f64], u: Unilateral) {
+    match u {
+        Unilateral::Knee => h.knee = KneeState::Free,
+        Unilateral::Contact(leg, pt) => {
+            let toe = w.position(Point::Toe(leg), q).unwrap_or([0.0; 2]);
+            h.contact[leg.index()] = release(h.contact[leg.index()], pt, toe);
+        }
+    }
+}
+
 /// Solve `model` from `guess`: the ankle plan derived from the guess, the orbit solved, the
 /// plan derived again from the solution and the orbit solved again while it changes (three
 /// rounds at most).
@@ -953,5 +1111,6 @@ fn transition_guard(
             }
             ImpactKind::Touchdown { leg, point } => w.position(point.point(leg), &s.q)?[1] / l,
         },
+        Transition::PadContact => w.position(Point::Heel(Leg::Two), &s.q)?[1] / l,
     })
 }
