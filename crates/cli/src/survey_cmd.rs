@@ -6,11 +6,12 @@
 //! binding constraint; where the margin is positive, the free engine's check at the orbit
 //! (its sequence, stability, velocity, step length, specific resistance).
 //!
-//! The heel-pad variant (6b variant 5) cannot be imposed (its touchdown is a continuous phase,
-//! not an impact of a sequence): its cells are surveyed in the free engine instead
+//! The heel-pad variant's cells (6b variant 5) are surveyed in the free engine by default
 //! ([`gait_search::free_survey`]: perturbed free steps from the preset's start, Newton from
 //! those the engine classifies as the gait), with no margin (the free engine releases every
-//! contact that would pull).
+//! contact that would pull). `--impose-pad` imposes them like the others: the pad phase is a
+//! segment of the sequence ([`contact_phases::sequence::SequenceSpec::with_heel_pad`]), but
+//! stiff, so a cell takes minutes instead of seconds.
 //!
 //! A cell with no orbit, or a negative best margin, says what was searched, never more: a
 //! negative margin is a numerical certificate within that search, not a proof.
@@ -52,10 +53,10 @@ pub enum Variant {
     LockAngle,
     /// A compliant heel pad at touchdown (6b variant 5: Hunt-Crossley k = 1e6 N/m^1.5,
     /// c = 150 s/m, Coulomb mu = 1), the arriving ankle rigid as in the rigid impact.
-    /// Surveyed in the free engine.
+    /// Surveyed in the free engine unless `--impose-pad`.
     HeelPad,
     /// The same pad with a spring arriving ankle, the combination that gave clean F H
-    /// touchdowns in MODEL.md 6b's probe. Surveyed in the free engine.
+    /// touchdowns in MODEL.md 6b's probe. Surveyed in the free engine unless `--impose-pad`.
     HeelPadSpringAnkle,
 }
 
@@ -72,10 +73,6 @@ impl Variant {
             Variant::HeelPad => "heel-pad",
             Variant::HeelPadSpringAnkle => "heel-pad-spring-ankle",
         }
-    }
-    /// Whether the imposed solver cannot impose it (the heel pad's touchdown is a phase).
-    fn free_engine_only(self) -> bool {
-        matches!(self, Variant::HeelPad | Variant::HeelPadSpringAnkle)
     }
     /// Set the variant on `cfg` (after its total mass is set).
     fn apply(self, cfg: &mut WalkerConfig) {
@@ -136,10 +133,16 @@ pub struct SurveyArgs {
     #[arg(long, default_value = "1e-11", value_parser = check::integrator_tol)]
     rtol: f64,
     /// Survey every cell in the free engine (`gait_search::free_survey`: perturbed free steps
-    /// and Newton from those walking the gait, no margin), as the heel-pad cells always are:
-    /// the control that says what the free engine walks in the other variants.
+    /// and Newton from those walking the gait, no margin), as the heel-pad cells are by
+    /// default: the control that says what the free engine walks in the other variants.
     #[arg(long)]
     free_engine: bool,
+    /// Impose the heel-pad cells too: the sequence solver with the pad phase in the sequence
+    /// (`SequenceSpec::with_heel_pad`), margins and the margin search as for every other
+    /// variant. Slow: the pad's regularized friction makes its phase stiff (about 40 times
+    /// the right-hand sides of a rigid step), so a cell takes minutes.
+    #[arg(long, conflicts_with = "free_engine")]
+    impose_pad: bool,
     /// Worker threads (default: all cores). Results do not depend on it.
     #[arg(long, value_parser = check::threads)]
     threads: Option<usize>,
@@ -187,7 +190,8 @@ fn cell(g: u8, variant: Variant, mass: f64, args: &SurveyArgs) -> Result<Value, 
         .iter()
         .map(|l| cfg.hip_torque.torque(Some(l.letter())) * mass / m0)
         .collect();
-    if variant.free_engine_only() || args.free_engine {
+    let pad = matches!(variant, Variant::HeelPad | Variant::HeelPadSpringAnkle);
+    if args.free_engine || pad && !args.impose_pad {
         let letters: Vec<char> = labels
             .iter()
             .map(|l| l.letter().to_ascii_lowercase())
@@ -292,6 +296,7 @@ impl SurveyArgs {
             tmax: 2.0,
             rtol: 1e-11,
             free_engine: false,
+            impose_pad: false,
             threads: None,
             json: false,
         }
@@ -312,6 +317,7 @@ impl SurveyArgs {
             self.tmax,
             self.rtol
         ) + if self.free_engine { " --free-engine" } else { "" }
+            + if self.impose_pad { " --impose-pad" } else { "" }
     }
 }
 
@@ -361,8 +367,8 @@ pub(crate) fn survey_rows(args: &SurveyArgs) -> Result<Vec<Value>, UserError> {
     rows.into_iter().collect()
 }
 
-/// A cell of a variant the imposed solver cannot impose (the heel pad), surveyed in the free
-/// engine ([`gait_search::free_survey`]) with the survey's flows, seed and candidates.
+/// A cell surveyed in the free engine ([`gait_search::free_survey`]) with the survey's flows,
+/// seed and candidates: the heel pad's by default, every cell under `--free-engine`.
 fn free_cell(
     g: u8,
     seq: &str,

@@ -99,7 +99,7 @@ fn every_variant_runs() {
     );
 }
 
-/// The heel pad's cells run in the free engine (its touchdown cannot be imposed), and
+/// The heel pad's cells run in the free engine by default (`--impose-pad` imposes them), and
 /// `--free-engine` runs any variant there: the unperturbed flow of the `gait5` preset walks
 /// gait 5 in the paper's model (a fixed point, its heel rock unlabelled: not exactly), the
 /// same bits on 1 and 2 threads.
@@ -166,4 +166,38 @@ fn the_heel_pad_and_the_free_engine_control_run_in_the_free_engine() {
     let v: Value = serde_json::from_str(&out).unwrap();
     assert!(v[0]["engine"].is_null());
     assert_eq!(v[1]["engine"], "free");
+}
+
+/// `--impose-pad` imposes the heel pad's cells: the unperturbed guided flow of gait 5 at 4 kg
+/// goes through the pad phase (its pad contact past the swing heel's graze, its settling) to
+/// the foot-strike, and the cell is the imposed survey's (no `engine` field).
+#[test]
+fn impose_pad_runs_the_heel_pad_cells_in_the_sequence_solver() {
+    let (code, out, err) = biped(&[
+        "survey",
+        "--gaits",
+        "5",
+        "--mass",
+        "4",
+        "--variants",
+        "heel-pad",
+        "--impose-pad",
+        "--flows",
+        "1",
+        "--candidates",
+        "1",
+        "--budget",
+        "1",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: Value = serde_json::from_str(&out).unwrap();
+    let r = &v[0];
+    assert!(r["engine"].is_null(), "{r}");
+    assert_eq!(r["sequence"], "B C D E G I J M");
+    assert_eq!(r["followed"], 1, "{r}");
+    assert!(r["best_gap"].as_f64().unwrap().is_finite(), "{r}");
+    let (code, _, err) = biped(&["survey", "--impose-pad", "--free-engine"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("--impose-pad"), "{err}");
 }
