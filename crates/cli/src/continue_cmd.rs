@@ -168,7 +168,9 @@ fn sequence_continuation(
     let sim = contact_phases::Simulator::new(cfg.clone()).map_err(user)?;
     let spec = contact_phases::sequence::SequenceSpec::parse(seq, sim.walker())
         .map_err(|e| UserError(format!("--sequence: {e}")))?;
-    let mut model = ImposedWalker::new(sim, spec.clone(), vec![]);
+    let mut model = ImposedWalker::new(sim, spec, vec![]);
+    // The model's spec (with a heel pad, its pad phases too): segment indices are its.
+    let spec = model.spec().clone();
     let guess =
         crate::gait_cmd::first_guess(&mut model, &cfg).map_err(|(why, _)| UserError(why))?;
     let sol = solve_imposed(&mut model, &guess, &ShootingOptions::default()).map_err(user)?;

@@ -281,7 +281,9 @@ pub(crate) fn first_guess(
         let Ok(orbit) = reference.guess_from_step(s) else {
             continue;
         };
-        if let Ok(g) = model.guess_from_reference(&spec, &orbit, &[]) {
+        // The reference's own spec: with a heel pad, its pad phases are segments of `orbit`.
+        let reference_spec = reference.spec().clone();
+        if let Ok(g) = model.guess_from_reference(&reference_spec, &orbit, &[]) {
             return Ok(g);
         }
     }

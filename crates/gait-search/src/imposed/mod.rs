@@ -16,6 +16,13 @@
 //! and the guard of the segment's transition is returned, scaled: a contact force or the knee
 //! stop's reaction over `M g` (`M g l`), a height over `l`, the knee angle in rad.
 //!
+//! With a heel pad (`sim.heel_pad`, MODEL.md 6b variant 5) each heel-strike of the swing heel
+//! from the air is a pad phase ([`SequenceSpec::with_heel_pad`]): the segment before it ends
+//! at the pad contact (the heel's height, no impulse), the pad phase runs with the pad's force
+//! on the heel until the heel's speed falls through the pad's `settle_speed` (its guard, over
+//! `sqrt(g l)`), and its transition is the heel-strike itself: the heel put on the ground and
+//! the rigid impact of the velocity left, as the free engine hands over (`step/pad.rs`).
+//!
 //! The discrete ankle modes at each segment start (mode 1, mode 2, heel-off, locked) are a
 //! plan derived by shooting the segments in order ([`ImposedWalker::derive_plan`]), like the
 //! contacts an imposed part of the orbit; [`solve_imposed`] re-derives it from the solution and

@@ -27,6 +27,8 @@ use crate::shooting::{Orbit, ShootingOptions, ShootingStop};
 /// Where the free engine's step from `start` first enters the shape (contacts and knee) of
 /// one of `spec`'s segments, the earliest of them in `spec`: that state and the segment
 /// (`None` where the free step fails or enters none of them). The start of a survey cell.
+/// With a heel pad (`sim.heel_pad`) the segment is counted among `spec`'s segments with their
+/// pad phases ([`SequenceSpec::with_heel_pad`]), as an [`ImposedWalker`] of `spec` has them.
 pub fn free_step_start(
     sim: &Simulator,
     start: &FullState,
@@ -35,11 +37,16 @@ pub fn free_step_start(
     let (rec, _) = sim.step(start).ok()?;
     let text = sequence_text(&rec.phases);
     let fspec = SequenceSpec::parse(&text, sim.walker()).ok()?;
-    let mut fm = ImposedWalker::new(sim.clone(), fspec.clone(), vec![]);
+    let mut fm = ImposedWalker::new(sim.clone(), fspec, vec![]);
     let orbit = fm.guess_from_step(start).ok()?;
+    // With a heel pad both are taken with their pad phases, as an imposed walker has them.
+    let spec = match sim.config().sim.heel_pad {
+        Some(_) => spec.with_heel_pad(),
+        None => spec.clone(),
+    };
     let (j, i) = (0..spec.segments.len()).find_map(|j| {
         let want = spec.segments[j].shape;
-        fspec
+        fm.spec()
             .segments
             .iter()
             .position(|s| s.shape == want)
