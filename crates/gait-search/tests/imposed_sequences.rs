@@ -701,3 +701,44 @@ fn a_march_stops_at_the_edge_of_its_bounds() {
     let f = gait_search::shooting::residuals(&fast, &m.orbit).unwrap();
     assert!(f.iter().all(|r| r.abs() < 1e-9), "{f:?}");
 }
+
+/// The margin checks the free engine's fall angle: on the gait5 orbit each leg's angle stays
+/// inside `sim.fall_angle` (1 rad), and the same orbit with a fall angle 0.01 rad under its
+/// largest leg angle fails by exactly that, at a leg angle.
+#[test]
+fn a_fall_angle_inside_the_orbits_leg_angles_binds_the_margin() {
+    use gait_search::imposed::Quantity;
+    let Case {
+        mut model, guess, ..
+    } = case("gait5");
+    let sol = solve_imposed(&mut model, &guess, &ShootingOptions::default()).unwrap();
+    assert!(sol.converged());
+    let fall = model.simulator().config().sim.fall_angle;
+    let inside = |m: &gait_search::imposed::Margins| {
+        m.entries
+            .iter()
+            .filter(|e| matches!(e.quantity, Quantity::LegAngle(_)))
+            .map(|e| e.value)
+            .fold(f64::INFINITY, f64::min)
+    };
+    let m = model
+        .margins(&sol.orbit, &MarginOptions::default())
+        .unwrap();
+    let room = inside(&m);
+    assert!(room > 0.0 && room < fall, "{room}");
+    let largest = fall - room;
+    let mut cfg = model.simulator().config().clone();
+    cfg.sim.fall_angle = largest - 0.01;
+    let sim = contact_phases::Simulator::new(cfg).unwrap();
+    let mut tight = ImposedWalker::new(sim, model.spec().clone(), vec![]);
+    tight.derive_plan(&sol.orbit).unwrap();
+    let mt = tight
+        .margins(&sol.orbit, &MarginOptions::default())
+        .unwrap();
+    eprintln!(
+        "largest leg angle {largest:.4} rad; with the fall angle under it: {} = {:e}",
+        mt.binding, mt.margin
+    );
+    assert!(matches!(mt.binding.quantity, Quantity::LegAngle(_)));
+    assert!((mt.margin + 0.01).abs() < 1e-9, "{}", mt.margin);
+}

@@ -7,7 +7,9 @@
 //! - the knee stop's reaction while the knee is on its stop (it must push the shank into the
 //!   stop: the negative of the `knee2.lock` multiplier), over `M g l`;
 //! - the free knee's flexion (the angle `theta2 - theta2s`, the knee must not hyperextend);
-//! - the height of the free end of a foot on its heel or its toe, over `l`.
+//! - the height of the free end of a foot on its heel or its toe, over `l`;
+//! - each leg's angle inside the fall angle (`sim.fall_angle - |theta|`, rad), where the free
+//!   engine's step ends as a fall.
 //!
 //! A quantity that the segment's own guard brings to zero at its end (a release, a
 //! touchdown, the knee lock) is divided by `min(1, (T - t)/tau)`, with the time scale
@@ -112,6 +114,9 @@ pub enum Quantity {
     /// How deep the swing heel is in its pad during a pad phase (it must stay loaded until
     /// it settles; back at 0 it has left the pad).
     PadDepth(Point),
+    /// How far a leg's angle is inside the fall angle (`sim.fall_angle`), rad: the free
+    /// engine ends the step as a fall where it leaves `[-fall_angle, fall_angle]`.
+    LegAngle(Leg),
 }
 
 impl fmt::Display for Quantity {
@@ -130,6 +135,7 @@ impl fmt::Display for Quantity {
             Quantity::ReleaseImpulse(p) => write!(f, "{} release impulse", p.name()),
             Quantity::KneeReleaseImpulse => write!(f, "knee2 release impulse"),
             Quantity::PadDepth(p) => write!(f, "{} pad depth", p.name()),
+            Quantity::LegAngle(leg) => write!(f, "leg{} angle", leg.number()),
         }
     }
 }
@@ -229,6 +235,7 @@ impl ImposedWalker {
         let (m, g, l) = (prm.total_mass, prm.gravity, prm.leg_length);
         let n = opts.samples.max(2);
         let schedule = self.schedule(&orbit.p);
+        let fall = simc.phase_options().fall_angle;
         let segs = self.spec.segments.len();
         let mut entries = Vec::new();
         let mut scuff: f64 = 0.0;
@@ -337,6 +344,9 @@ impl ImposedWalker {
                     }
                 }
                 let c = w.coords();
+                for leg in [Leg::One, Leg::Two] {
+                    record(Quantity::LegAngle(leg), fall - st.q[c.thigh(leg)].abs());
+                }
                 if let Some(i2s) = c.theta2s {
                     match st.hybrid.knee {
                         KneeState::Stop => {
