@@ -25,7 +25,9 @@
 //! `hip_torque.x` of continuous labels, any numeric configuration path), `--budget N`,
 //! `--step S` (the compass search's first step, a fraction of each width), `--rule`,
 //! `--target NAME=VALUE` (`step_length`, `velocity` or `step_time`: instead of the margin
-//! search, the orbit with that target, the free parameters let go). Both:
+//! search, the orbit with that target, the free parameters let go). A `--from` orbit solved
+//! without a heel pad continues in a configuration with one (`sim.heel_pad` in `NAME.toml`):
+//! the guided flow from its first segment gives the pad phase (`--tmax`, default 5 s). Both:
 //! `--sequence "SEQ"`, `--out NAME`, `--rtol R` (default 1e-11).
 //!
 //! The last lines printed are the orbit's margin, its binding constraint, the ten smallest
@@ -365,6 +367,16 @@ fn stage_search(o: &HashMap<String, String>) -> Res<()> {
         .map(|n| params::get(&cfg, n))
         .collect::<Result<_, _>>()?;
     let mut model = model_of(&cfg, seq, &free)?;
+    // An orbit solved without a heel pad, continued in a configuration with one: the guided
+    // flow from its first segment's start gives the pad phase (and the rest of the cycle
+    // from the hand-over on).
+    if model.spec().has_pad() && orbit.x.len() < model.spec().segments.len() {
+        let start = model.segment_start(&orbit, 0)?;
+        let tmax = o.get("tmax").map_or(Ok(5.0), |v| v.parse())?;
+        let (guided, gap) = model.guided(&start, 0, &orbit.p, 0.01, tmax)?;
+        println!("pad guess  guided flow from the orbit's first segment, gap {gap:.3e}");
+        orbit = guided;
+    }
     model.derive_plan(&orbit)?;
     let mass = cfg.walker.total_mass;
     let opts = BestMarginOptions {

@@ -171,8 +171,10 @@ pub enum HeelStrikeKnee {
 /// speed `|v_heel|` falls through `settle_speed`. Then the rigid contact takes over: the
 /// configuration is projected onto the heel constraint (heel at height 0, its x kept; the
 /// energy this changes is the pad's), and the touchdown is resolved as the rigid impact of
-/// the small velocity left (the impulse rule, the knee and ankle rules of the rigid touchdown),
-/// labelled F, G as the rigid heel-strike. If the heel leaves the pad first (`d` back to 0),
+/// the small velocity left (the knee and ankle rules of the rigid touchdown; every contact
+/// kept through that impulse whatever its sign, since it is of the order of `settle_speed`:
+/// the force check right after it releases what pulls), labelled F, G as the rigid
+/// heel-strike. If the heel leaves the pad first (`d` back to 0),
 /// it is in the air again (the foot relocked to its shank if its ankle was a spring), and the
 /// next crossing starts another pad phase. A toe touchdown during the pad phase first hands
 /// the heel over to the rigid contact, then strikes. The pad phase is a continuous phase

@@ -121,6 +121,15 @@ fn the_pad_orbits_margin_holds_and_checks_the_pad() {
         ),
         "a pad contact leads into the pad phase"
     );
+    // The hand-over releases nothing by impulse: no impulse condition there.
+    assert!(
+        !m.entries.iter().any(|e| e.segment == pad_segment
+            && matches!(
+                e.quantity,
+                Quantity::Impulse(_) | Quantity::ReleaseImpulse(_)
+            )),
+        "the hand-over's impulses are not conditions"
+    );
     assert!(m.margin > 0.0, "{} = {}", m.binding, m.margin);
 }
 

@@ -8,7 +8,9 @@ use super::{event, StepRun};
 use crate::config::{HeelPad, SectionEvent};
 use crate::event::EventKind;
 use crate::hybrid::{AnkleMode, FootContact, FootPoint, KneeState};
-use crate::impact::{arrival, impact_label, reset_foot, resolve_impact, ImpactOptions};
+use crate::impact::{
+    arrival, impact_label, reset_foot, resolve_impact, ImpactOptions, PostImpactSet,
+};
 use crate::metrics::energies;
 use crate::phase_system::{PadContext, ARM_MARGIN};
 use crate::record::FailureKind;
@@ -61,9 +63,8 @@ impl StepRun<'_> {
     /// height 0, its x kept; the energy change booked as the pad's), then the velocity left
     /// (at most `settle_speed` at the heel) is resolved as the rigid touchdown's impact: the
     /// contacts of [`arrival`] (the knee and arriving-ankle rules of the rigid heel-strike),
-    /// eq. (15) under the impulse rule, the heel checked like any contact (it has been in
-    /// contact all along: if its impulse would pull it is released, with no graze), then the
-    /// force check. Booked as the heel-strike (F, G), its phase entry the pad phase's. Returns
+    /// eq. (15) with every contact kept whatever the signs of its impulses (they are of the
+    /// order of `settle_speed`), then the force check, which releases what pulls. Booked as the heel-strike (F, G), its phase entry the pad phase's. Returns
     /// whether the step ended.
     pub(super) fn pad_handover(&mut self) -> Result<bool, ModelError> {
         let Some((_, label)) = self.pad.take() else {
@@ -89,9 +90,11 @@ impl StepRun<'_> {
         self.m.pad += sum(energies(w, &self.st.q, &self.st.qd)?) - e0;
         let kinetic_before = w.kinetic_energy(&self.st.q, &self.st.qd)?;
         let opts = ImpactOptions {
-            // The rule of `sim.impulse_rule`; under `new-contact` nothing here is new (the heel
-            // has been in contact on its pad), so nothing is released by sign.
-            post: o.impulse_rule.into(),
+            // Nothing is released by the sign of an impulse, under either impulse rule: the
+            // impulses resolve at most `settle_speed` at the heel (they vanish with it, their
+            // signs do not), and the heel has been in contact all along. The force check
+            // after it decides, as MODEL.md 6b's probe judged a clean F H ("H consistent").
+            post: PostImpactSet::Imposed,
             tol_impulse: sim.tol_impulse,
             arriving: None,
             rigid_ankle: arr.rigid_ankle,

@@ -48,9 +48,10 @@
 //! the swing heel's impulse in the rigid heel-strike the pad replaces (the free engine puts
 //! the heel on its pad only where it pushes; else the touchdown is a graze), over
 //! `M sqrt(g l)`; during the pad phase, the heel's depth in its pad over `l` (it must stay
-//! loaded until it settles) and the height of the swing toe; at the hand-over to the rigid
-//! contact, the impact's conditions as above but over `M v_s` and `v_s`, the pad's settling
-//! speed (the velocity that impact resolves), so that their signs stay visible.
+//! loaded until it settles) and the height of the swing toe. The hand-over to the rigid contact
+//! releases nothing by impulse (it resolves only the velocity left when the heel settled, at
+//! most the pad's `settle_speed`): what it lets go, the force check after it does, so its
+//! conditions are the next segment's forces, not impulses.
 //!
 //! The minimum is located on the samples and refined by a parabola through the smallest and
 //! its neighbours.
@@ -284,10 +285,14 @@ impl ImposedWalker {
                         .enumerate()
                         .map(|(k, r)| (*r, if k == 0 { 3 } else { 2 }))
                         .collect(),
-                    // Let go in the impulse (order 1), or under the new-contact rule by the
-                    // force check right after it (order 2).
+                    // Let go in the impulse (order 1), or under the new-contact rule and at a
+                    // pad's hand-over by the force check right after it (order 2).
                     Transition::Impact(imp) => {
-                        let order = if new_contact { 2 } else { 1 };
+                        let order = if new_contact || self.spec.on_pad(i - 1) {
+                            2
+                        } else {
+                            1
+                        };
                         imp.released.iter().map(|r| (*r, order)).collect()
                     }
                     Transition::PadContact => Vec::new(),
@@ -416,10 +421,13 @@ impl ImposedWalker {
                     t: t0 + tt,
                 });
             }
-            // The impact at the end.
-            if let (Transition::Impact(imp), Some(traced)) =
-                (&self.spec.transitions[i], &trace.impact)
-            {
+            // The impact at the end (not a pad's hand-over: it releases nothing by impulse,
+            // and the force check after it is the next segment's forces).
+            if let (Transition::Impact(imp), Some(traced), false) = (
+                &self.spec.transitions[i],
+                &trace.impact,
+                self.spec.on_pad(i),
+            ) {
                 let (impulses, post, released) = (&traced.impulses, &traced.post, &traced.released);
                 let at = t0 + tt;
                 let mut imp_entry = |q: Quantity, v: f64| {
@@ -431,13 +439,7 @@ impl ImposedWalker {
                         t: at,
                     })
                 };
-                // A pad's hand-over resolves only the velocity left when the heel settled (its
-                // speed `settle_speed`): its impulses are over `M settle_speed`, so that their
-                // signs, which decide the free engine's hand-over, stay visible in the margin.
-                let ps = match (self.spec.on_pad(i), self.simulator().config().sim.heel_pad) {
-                    (true, Some(pad)) => pad.settle_speed,
-                    _ => (g * l).sqrt(),
-                };
+                let ps = (g * l).sqrt();
                 // Under the new-contact rule only the arriving contact's sign counts (none at
                 // a knee lock).
                 let arriving = match imp.kind {

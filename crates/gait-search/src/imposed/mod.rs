@@ -770,7 +770,9 @@ impl ImposedWalker {
                 // Under the new-contact rule (MODEL.md 6b variant 6) the impulse keeps every
                 // persisting contact; what the sequence lets go at the impact, the force check
                 // right after it releases.
-                let new_contact = cfg.sim.impulse_rule == ImpulseRule::NewContact;
+                // A pad's hand-over keeps every contact too: its impulses resolve at most the
+                // settling speed, and the force check decides (as in the free engine).
+                let new_contact = cfg.sim.impulse_rule == ImpulseRule::NewContact || handover;
                 let by_impulse: &[Unilateral] = if new_contact { &[] } else { &released };
                 // For the margins: each constraint let go, in the solve that still holds it.
                 let mut held = Vec::new();
