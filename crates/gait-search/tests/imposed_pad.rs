@@ -5,20 +5,13 @@
 //! sequence; the admissibility margin must hold, with the pad's own conditions among its
 //! entries.
 
-use contact_phases::record::sequence_text;
-use contact_phases::section_from_state;
-use contact_phases::sequence::{SequenceSpec, Transition};
+mod common;
+
+use common::{case_from, comes_back, distance, perturb_starts, Case};
+use contact_phases::sequence::Transition;
 use contact_phases::{ArrivalAnkle, HeelPad, WalkerConfig};
 use gait_search::imposed::{solve_imposed, ImposedWalker, MarginOptions, Quantity};
 use gait_search::shooting::{Orbit, ShootingOptions};
-use gait_search::{find_fixed_point, NewtonOptions, WalkerMap};
-
-fn distance(a: &[f64], b: &[f64]) -> f64 {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0, f64::max)
-}
 
 /// The gait5 preset with a pad at the heel-strike (the survey's `heel-pad` variant: a rigid
 /// arriving ankle, k = 1e6 N/m^1.5, c = 150 s/m, mu = 1): its free fixed point, and the
@@ -27,23 +20,21 @@ fn pad_case() -> (ImposedWalker, Orbit, Vec<f64>, String) {
     let mut cfg = WalkerConfig::preset("gait5").unwrap();
     cfg.sim.heel_pad = Some(HeelPad::new(1e6, 150.0, 1.0));
     cfg.sim.arrival_ankle = ArrivalAnkle::Rigid;
-    let map = WalkerMap::new(cfg).unwrap();
-    let fp = find_fixed_point(&map, map.start(), &NewtonOptions::default()).unwrap();
-    assert!(fp.residual < 1e-10, "residual {:e}", fp.residual);
-    let sim = map.simulator().clone();
-    let start = sim.state_from_section(map.trailing(), &fp.z).unwrap();
-    let (rec, _) = sim.step(&start).unwrap();
-    let text = sequence_text(&rec.phases);
+    let Case {
+        model,
+        guess,
+        z,
+        text,
+        start,
+    } = case_from(cfg, "gait5 with a pad");
+    let (rec, _) = model.simulator().step(&start).unwrap();
     assert!(
         rec.events
             .iter()
             .any(|e| e.kind.to_string().starts_with("pad-contact")),
         "the free step puts the heel on its pad: {text}"
     );
-    let spec = SequenceSpec::parse(&text, sim.walker()).unwrap();
-    let mut model = ImposedWalker::new(sim, spec, vec![]);
-    let guess = model.guess_from_step(&start).unwrap();
-    (model, guess, fp.z, text)
+    (model, guess, z, text)
 }
 
 #[test]
@@ -54,34 +45,14 @@ fn the_pad_gait5_imposed_comes_back_to_the_free_fixed_point() {
     assert_eq!(spec.text(), text, "the pad phase prints as its heel-strike");
     for perturb in [0.0, 1e-4] {
         let mut g = guess.clone();
-        for (k, x) in g.x.iter_mut().enumerate() {
-            for (j, v) in x.iter_mut().enumerate() {
-                *v += perturb * if (j + k) % 2 == 0 { 1.0 } else { -1.0 };
-            }
-        }
-        let sol = solve_imposed(&mut model, &g, &ShootingOptions::default()).unwrap();
-        assert!(
-            sol.converged(),
-            "perturbed by {perturb:e}: {:?} after {} iterations, residual {:e}",
-            sol.stop,
-            sol.iterations,
-            sol.residual
+        perturb_starts(&mut g, perturb);
+        comes_back(
+            &mut model,
+            &g,
+            &z,
+            &text,
+            &format!("perturbed by {perturb:e}"),
         );
-        let section = model.section_state(&sol.orbit).unwrap();
-        let (_, zs) = section_from_state(model.simulator().walker(), &section);
-        let d = distance(&zs, &z);
-        eprintln!(
-            "perturbed by {perturb:e}: {} segments, {} iterations, {} shots, |z - z*| = {d:e}",
-            sol.orbit.x.len(),
-            sol.iterations,
-            sol.shots
-        );
-        assert!(d < 1e-8, "section {zs:?} vs fixed point {z:?}");
-        let sim = model.simulator();
-        let (rec, next) = sim.step(&section).unwrap();
-        assert_eq!(sequence_text(&rec.phases), text);
-        let (_, zn) = section_from_state(sim.walker(), &next.unwrap());
-        assert!(distance(&zn, &zs) < 1e-8, "free step from the orbit");
     }
 }
 

@@ -5,7 +5,9 @@
 //! perturbed by 1e-3 (issue 12, item 5); their orbits are admissible (positive margin), and
 //! a wrong sequence for the gait5 walker is not, with the constraint that forbids it named.
 
-use contact_phases::record::sequence_text;
+mod common;
+
+use common::{case_from, comes_back, distance, perturb_starts, Case};
 use contact_phases::section_from_state;
 use contact_phases::sequence::SequenceSpec;
 use contact_phases::WalkerConfig;
@@ -13,41 +15,8 @@ use gait_search::imposed::{solve_imposed, ImposedWalker, MarginOptions};
 use gait_search::shooting::{Orbit, ShootingOptions, ShootingStop};
 use gait_search::{find_fixed_point, NewtonOptions, WalkerMap};
 
-struct Case {
-    model: ImposedWalker,
-    guess: Orbit,
-    z: Vec<f64>,
-    text: String,
-}
-
 fn case(preset: &str) -> Case {
-    let map = WalkerMap::new(WalkerConfig::preset(preset).unwrap()).unwrap();
-    let fp = find_fixed_point(&map, map.start(), &NewtonOptions::default()).unwrap();
-    assert!(
-        fp.residual < 1e-10,
-        "{preset}: fixed point residual {:e}",
-        fp.residual
-    );
-    let sim = map.simulator().clone();
-    let start = sim.state_from_section(map.trailing(), &fp.z).unwrap();
-    let (rec, _) = sim.step(&start).unwrap();
-    let text = sequence_text(&rec.phases);
-    let spec = SequenceSpec::parse(&text, sim.walker()).unwrap();
-    let mut model = ImposedWalker::new(sim, spec, vec![]);
-    let guess = model.guess_from_step(&start).unwrap();
-    Case {
-        model,
-        guess,
-        z: fp.z,
-        text,
-    }
-}
-
-fn distance(a: &[f64], b: &[f64]) -> f64 {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0, f64::max)
+    case_from(WalkerConfig::preset(preset).unwrap(), preset)
 }
 
 fn check(preset: &str, perturb: f64) {
@@ -56,42 +25,13 @@ fn check(preset: &str, perturb: f64) {
         mut guess,
         z,
         text,
+        ..
     } = case(preset);
-    for (k, x) in guess.x.iter_mut().enumerate() {
-        for (j, v) in x.iter_mut().enumerate() {
-            *v += perturb * if (j + k) % 2 == 0 { 1.0 } else { -1.0 };
-        }
-    }
+    perturb_starts(&mut guess, perturb);
     for t in &mut guess.t {
         *t *= 1.0 + perturb;
     }
-    let sol = solve_imposed(&mut model, &guess, &ShootingOptions::default()).unwrap();
-    assert!(
-        sol.converged(),
-        "{preset} `{text}`: {:?} after {} iterations, residual {:e}",
-        sol.stop,
-        sol.iterations,
-        sol.residual
-    );
-    let section = model.section_state(&sol.orbit).unwrap();
-    let (_, zs) = section_from_state(model.simulator().walker(), &section);
-    let d = distance(&zs, &z);
-    eprintln!(
-        "{preset}: {} segments, {} iterations, {} shots, |z - z*| = {d:e}",
-        sol.orbit.x.len(),
-        sol.iterations,
-        sol.shots
-    );
-    assert!(d < 1e-8, "{preset}: section {zs:?} vs fixed point {z:?}");
-    // The free engine from the solved section follows the imposed sequence back to it.
-    let sim = model.simulator();
-    let (rec, next) = sim.step(&section).unwrap();
-    assert_eq!(sequence_text(&rec.phases), text, "{preset}");
-    let (_, zn) = section_from_state(sim.walker(), &next.unwrap());
-    assert!(
-        distance(&zn, &zs) < 1e-8,
-        "{preset}: free step from the orbit"
-    );
+    comes_back(&mut model, &guess, &z, &text, preset);
 }
 
 #[test]
