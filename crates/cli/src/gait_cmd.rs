@@ -606,7 +606,7 @@ pub fn gait(args: &GaitArgs) -> Result<(String, bool), UserError> {
 /// how far from the section state it comes back, the step's specific resistance, and the
 /// Floquet multipliers of the fixed point it converges to from there (with whether it is
 /// stable), where each could be computed; and why its step failed, if it did (an imposed
-/// orbit may pass a rule the margin does not check: a scuff, the fall angle).
+/// orbit may pass a rule the margin does not check: a scuff, the step-time limit).
 pub(crate) struct FreeCheck {
     /// `(sequence, max |z' - z|, specific resistance)`.
     pub step: Option<(String, f64, Option<f64>)>,

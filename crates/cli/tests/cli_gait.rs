@@ -352,10 +352,12 @@ fn continue_along_an_imposed_sequence_monitors_the_margin() {
 }
 
 #[test]
-fn an_orbit_the_free_engine_does_not_walk_says_why() {
+fn an_orbit_whose_swing_leg_passes_the_fall_angle_fails_its_margin_there() {
     // The compass gait at 0.58 l/s needs a hip torque of about 7.5 N m: the imposed orbit
-    // closes with a positive margin, but its swing leg passes the fall angle (and its foot
-    // the ground), rules the margin does not check: the free engine's check says so.
+    // closes, but its swing leg passes the fall angle. The margin checks each leg's angle
+    // against `sim.fall_angle` (the free engine's fall), so the margin is negative there and
+    // names it; before it did, the margin was positive and only the free engine's check
+    // (`check.failure`, "fall at ...") caught it.
     let v = json(&[
         "gait",
         "--preset",
@@ -369,9 +371,13 @@ fn an_orbit_the_free_engine_does_not_walk_says_why() {
         "--json",
     ]);
     assert_eq!(v["converged"], true);
-    assert!(v["margin"].as_f64().unwrap() > 0.0, "{v}");
-    let failure = v["check"]["failure"].as_str().unwrap_or("");
-    assert!(failure.starts_with("fall at"), "{v}");
+    assert!(v["margin"].as_f64().unwrap() < 0.0, "{v}");
+    assert!(
+        v["binding"].as_str().unwrap_or("").ends_with("leg2 angle"),
+        "{v}"
+    );
+    // No free-engine check for an orbit that is not admissible.
+    assert!(v["check"].is_null(), "{v}");
     // The gait5 preset's own orbit: walked, no failure.
     let w = json(&["gait", "--preset", "gait5", "--sequence", GAIT5, "--json"]);
     assert!(w["check"]["failure"].is_null(), "{w}");
