@@ -420,7 +420,10 @@ fn stage_search(o: &HashMap<String, String>) -> Res<()> {
         return report(&model, &cfg, &names, &ts.orbit, &m, out);
     }
     let best = best_margin(&mut model, &sol.orbit, &opts)?;
-    println!("search     {} solves", best.solves);
+    println!(
+        "search     {} solves ({} gave no orbit)",
+        best.solves, best.failed
+    );
     report(&model, &cfg, &names, &best.orbit, &best.margins, out)
 }
 

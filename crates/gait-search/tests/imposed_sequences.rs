@@ -162,11 +162,33 @@ fn the_best_margin_search_keeps_a_solved_orbit_and_never_loses_margin() {
     };
     let best = best_margin(&mut model, &start, &opts).unwrap();
     eprintln!(
-        "start margin {:.5}, best {:.5} at {} with torques {:?} ({} solves)",
-        best.start_margin, best.margins.margin, best.margins.binding, best.orbit.p, best.solves
+        "start margin {:.5}, best {:.5} at {} with torques {:?} ({} solves, {} failed)",
+        best.start_margin,
+        best.margins.margin,
+        best.margins.binding,
+        best.orbit.p,
+        best.solves,
+        best.failed
     );
     assert!(best.margins.margin >= best.start_margin);
     assert!(best.solves <= 6);
+    assert!(best.failed < best.solves, "the start solved");
+    // With one Newton iteration allowed, the start (already converged) still solves but no
+    // trial with moved torques does: every trial is counted as failed and nothing moves.
+    let one = BestMarginOptions {
+        shooting: gait_search::shooting::ShootingOptions {
+            max_iterations: 1,
+            ..opts.shooting
+        },
+        ..opts.clone()
+    };
+    let blocked = best_margin(&mut model, &best.orbit, &one).unwrap();
+    eprintln!(
+        "one iteration: {} solves, {} failed, margin {:.5} -> {:.5}",
+        blocked.solves, blocked.failed, blocked.start_margin, blocked.margins.margin
+    );
+    assert_eq!(blocked.failed, blocked.solves - 1);
+    assert_eq!(blocked.orbit.p, best.orbit.p);
     for (p, (lo, hi)) in best.orbit.p.iter().zip(&opts.bounds) {
         assert!(lo <= p && p <= hi);
     }

@@ -73,6 +73,11 @@ pub struct BestMargin {
     pub start_margin: f64,
     /// Orbit solves made.
     pub solves: usize,
+    /// Of those, the trial solves that gave no orbit to compare: the solve did not converge, a
+    /// solved parameter left its bounds, or the margin could not be evaluated. A search that
+    /// stops without progress and with `failed == solves - 1` was blocked by its solves, not
+    /// by a flat or maximal margin.
+    pub failed: usize,
 }
 
 /// Why [`best_margin`] could not start.
@@ -190,6 +195,7 @@ pub fn best_margin(
     let (mut best_orbit, mut best) =
         evaluate(model, start, &p0, opts, &mut solves).ok_or(BestMarginError::Start)?;
     let start_margin = best.margin;
+    let mut failed = 0usize;
     let mut step = opts.step;
     while step >= opts.min_step && solves < opts.budget {
         let mut improved = false;
@@ -204,13 +210,15 @@ pub fn best_margin(
                 if p[k] == best_orbit.p[k] {
                     continue;
                 }
-                if let Some((o, m)) = evaluate(model, &best_orbit, &p, opts, &mut solves) {
-                    if m.margin > best.margin {
+                match evaluate(model, &best_orbit, &p, opts, &mut solves) {
+                    Some((o, m)) if m.margin > best.margin => {
                         best_orbit = o;
                         best = m;
                         improved = true;
                         break 'coords;
                     }
+                    Some(_) => {}
+                    None => failed += 1,
                 }
             }
         }
@@ -223,5 +231,6 @@ pub fn best_margin(
         margins: best,
         start_margin,
         solves,
+        failed,
     })
 }
