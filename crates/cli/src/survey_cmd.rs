@@ -149,6 +149,10 @@ pub struct SurveyArgs {
     /// Print one JSON array.
     #[arg(long)]
     json: bool,
+    /// Survey nothing: print the table of a survey saved with `--json` (the file, or `-` for
+    /// standard input). The other options are ignored.
+    #[arg(long, value_name = "FILE", conflicts_with = "json")]
+    table_from: Option<std::path::PathBuf>,
 }
 
 /// The paper's gait `g`: its sequence, the preset it is imposed on, and the lead-in sequence
@@ -299,6 +303,7 @@ impl SurveyArgs {
             impose_pad: false,
             threads: None,
             json: false,
+            table_from: None,
         }
     }
 
@@ -323,6 +328,9 @@ impl SurveyArgs {
 
 /// `biped survey`.
 pub fn survey_cmd(args: &SurveyArgs) -> Result<String, UserError> {
+    if let Some(path) = &args.table_from {
+        return Ok(survey_table(&saved_rows(path)?));
+    }
     set_threads(args.threads)?;
     let rows = survey_rows(args)?;
     if args.json {
@@ -414,6 +422,37 @@ fn free_cell(
         v["specific_resistance"] = json!(o.specific_resistance);
     }
     Ok(v)
+}
+
+/// The rows of a survey saved with `--json`: a JSON array of objects, each with the cell's
+/// `gait`, `variant` and `mass`.
+fn saved_rows(path: &std::path::Path) -> Result<Vec<Value>, UserError> {
+    let name = path.display();
+    let text = if path.as_os_str() == "-" {
+        let mut t = String::new();
+        std::io::Read::read_to_string(&mut std::io::stdin(), &mut t)
+            .map_err(|e| UserError(format!("--table-from -: {e}")))?;
+        t
+    } else {
+        std::fs::read_to_string(path).map_err(|e| UserError(format!("--table-from {name}: {e}")))?
+    };
+    let v: Value = serde_json::from_str(&text)
+        .map_err(|e| UserError(format!("--table-from {name}: not JSON: {e}")))?;
+    let Value::Array(rows) = v else {
+        return Err(UserError(format!(
+            "--table-from {name}: not a JSON array (the output of `biped survey --json`)"
+        )));
+    };
+    for (i, r) in rows.iter().enumerate() {
+        for key in ["gait", "variant", "mass"] {
+            if r.get(key).is_none() {
+                return Err(UserError(format!(
+                    "--table-from {name}: row {i} has no `{key}` (not a survey row)"
+                )));
+            }
+        }
+    }
+    Ok(rows)
 }
 
 /// The survey's rows as a markdown table.

@@ -201,3 +201,54 @@ fn impose_pad_runs_the_heel_pad_cells_in_the_sequence_solver() {
     assert_ne!(code, 0);
     assert!(err.contains("--impose-pad"), "{err}");
 }
+
+/// `--table-from` prints the table of a survey saved with `--json`, the same table the survey
+/// prints without `--json`; what is not a saved survey is a usage error naming the file.
+#[test]
+fn a_saved_survey_prints_as_its_table() {
+    let base = [
+        "survey",
+        "--gaits",
+        "5",
+        "--mass",
+        "4",
+        "--variants",
+        "paper",
+        "--flows",
+        "2",
+        "--candidates",
+        "1",
+        "--budget",
+        "1",
+    ];
+    let (code, table, err) = biped(&base);
+    assert_eq!(code, 0, "{err}");
+    let mut with_json = base.to_vec();
+    with_json.push("--json");
+    let (code, json, err) = biped(&with_json);
+    assert_eq!(code, 0, "{err}");
+    let dir = std::env::temp_dir().join(format!("biped-table-from-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let saved = dir.join("survey.json");
+    std::fs::write(&saved, &json).unwrap();
+    let saved_s = saved.to_str().unwrap();
+    let (code, again, err) = biped(&["survey", "--table-from", saved_s]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(again, table);
+    assert!(table.starts_with("| gait | variant |"), "{table}");
+    // Not a survey: a JSON object, and not JSON at all.
+    for (text, why) in [
+        ("{\"gait\": 5}", "not a JSON array"),
+        ("gait 5", "not JSON"),
+    ] {
+        std::fs::write(&saved, text).unwrap();
+        let (code, _, err) = biped(&["survey", "--table-from", saved_s]);
+        assert_eq!(code, 2, "{err}");
+        assert!(err.contains("--table-from") && err.contains(why), "{err}");
+    }
+    std::fs::write(&saved, "[{\"gait\": 5, \"mass\": 4}]").unwrap();
+    let (code, _, err) = biped(&["survey", "--table-from", saved_s]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("row 0 has no `variant`"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
