@@ -75,6 +75,14 @@ pub struct PadContext {
 }
 
 impl PadContext {
+    /// The pad phase's end guard (the `PadSettled` guard, [`HeelPad`]'s "settled"): the swing
+    /// heel's speed `|v_heel|` less the pad's `settle_speed`, m/s; it falls through 0 when
+    /// the loaded heel comes to rest.
+    pub fn settle_guard(&self, walker: &Walker, q: &[f64], qd: &[f64]) -> Result<f64, ModelError> {
+        let v = walker.velocity(Point::Heel(Leg::Two), q, qd)?;
+        Ok(v[0].hypot(v[1]) - self.pad.settle_speed)
+    }
+
     /// The pad phase of a touchdown of the swing heel on `pad`: its arriving ankle a spring
     /// if the walker has flat feet and `sim.arrival_ankle` (`arrival`) makes it one there
     /// (`Spring`; `RigidUnlessTrailingFlat` with the trailing foot flat), else held rigid.
@@ -534,14 +542,10 @@ impl<'a> PhaseSystem<'a> {
                     let pose = pose.get_or_insert_with(|| Pose::new(q));
                     self.walker.kinetic_energy_at(pose, qd).unwrap_or(f64::NAN) - self.stop_energy
                 }
-                GuardKind::PadSettled => {
-                    let v = self
-                        .walker
-                        .velocity(Point::Heel(Leg::Two), q, qd)
-                        .unwrap_or([f64::NAN; 2]);
-                    let settle = self.pad.map_or(0.0, |p| p.pad.settle_speed);
-                    v[0].hypot(v[1]) - settle
-                }
+                GuardKind::PadSettled => match &self.pad {
+                    Some(p) => p.settle_guard(self.walker, q, qd).unwrap_or(f64::NAN),
+                    None => f64::NAN,
+                },
                 GuardKind::PadLeft => height(self.walker, Point::Heel(Leg::Two), q),
             };
         }

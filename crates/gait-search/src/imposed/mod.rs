@@ -21,7 +21,8 @@
 //! at the pad contact (the heel's height, no impulse), the pad phase runs with the pad's force
 //! on the heel until the heel's speed falls through the pad's `settle_speed` (its guard, over
 //! `sqrt(g l)`), and its transition is the heel-strike itself: the heel put on the ground and
-//! the rigid impact of the velocity left, as the free engine hands over (`step/pad.rs`).
+//! the rigid impact of the velocity left, as the free engine hands over (`step/pad.rs`). The
+//! pad's parts of the walker are in `pad.rs`.
 //!
 //! The discrete ankle modes at each segment start (mode 1, mode 2, heel-off, locked) are a
 //! plan derived by shooting the segments in order ([`ImposedWalker::derive_plan`]), like the
@@ -31,15 +32,14 @@
 use biped_model::{Leg, ModelError, Point, RowId, Walker, Workspace};
 use contact_phases::hybrid::release;
 use contact_phases::impact::{
-    apply_released, arrival, release_unilateral, resolve_impact, swap_legs, Arrival, ImpactOptions,
+    apply_released, arrival, release_unilateral, resolve_impact, swap_legs, ImpactOptions,
     PostImpactSet, Unilateral,
 };
-use contact_phases::phase_system::{hip_torque, PadContext};
 use contact_phases::sequence::{ImpactKind, Released, SequenceSpec, Transition};
 use contact_phases::ImpulseRule;
 use contact_phases::{
-    AnkleMode, ContactKind, FootContact, FootPoint, FullState, GuardKind, HipSchedule, HybridState,
-    KneeState, PaperLabel, PhaseSystem, Simulator,
+    AnkleMode, ContactKind, FootContact, FullState, GuardKind, HipSchedule, HybridState, KneeState,
+    PaperLabel, PhaseSystem, Simulator,
 };
 use integrators::{Advance, Solver, SolverOptions, Stepper};
 
@@ -128,6 +128,7 @@ mod continuation;
 mod guess;
 mod linearized;
 mod margin;
+mod pad;
 pub(crate) mod survey;
 mod target;
 pub use best::{best_margin, BestMargin, BestMarginError, BestMarginOptions};
@@ -391,77 +392,6 @@ impl ImposedWalker {
 
     fn flat(&self) -> bool {
         self.walker().coords().foot(Leg::One).is_some()
-    }
-
-    /// The heel pad holding the swing heel in segment `i`, if it is a pad phase
-    /// ([`SequenceSpec::on_pad`]; the arriving ankle's rule as in the free engine,
-    /// [`PadContext::at_touchdown`]).
-    fn pad(&self, i: usize) -> Option<PadContext> {
-        if !self.spec.on_pad(i) {
-            return None;
-        }
-        let cfg = self.sim.config();
-        let trailing_flat = self.spec.segments[i].shape.contacts[0] == ContactKind::Flat;
-        Some(PadContext::at_touchdown(
-            cfg.sim.heel_pad?,
-            self.walker(),
-            cfg.sim.arrival_ankle,
-            trailing_flat,
-        ))
-    }
-
-    /// Segment `i`'s phase system in the hybrid state `h` (eq. 11): the hip torque of its
-    /// label, the pad's force on the swing heel in a pad phase.
-    fn system<'s>(
-        &self,
-        sim: &'s Simulator,
-        i: usize,
-        h: &HybridState,
-        schedule: &HipSchedule,
-    ) -> Result<PhaseSystem<'s>, ModelError> {
-        let w = sim.walker();
-        let popts = sim.phase_options();
-        match self.pad(i) {
-            None => PhaseSystem::new(w, h, hip_torque(w, schedule, h), &popts),
-            Some(ctx) => {
-                PhaseSystem::new(w, h, ctx.hip_torque(w, schedule, h), &popts)?.with_heel_pad(ctx)
-            }
-        }
-    }
-
-    /// The constraint set of segment `i` in the hybrid state `h`: `h`'s, less the swing
-    /// foot's lock to its shank in a pad phase with a spring ankle.
-    fn constraint_set(
-        &self,
-        w: &Walker,
-        i: usize,
-        h: &HybridState,
-    ) -> Result<biped_model::ConstraintSet, ModelError> {
-        match self.pad(i) {
-            Some(ctx) => ctx.constraints(w, h),
-            None => h.constraints(w),
-        }
-    }
-
-    /// The guard of segment `i`'s transition at `s` (`sys` the segment's phase system), scaled:
-    /// [`transition_guard`], or in a pad phase the heel's speed less the pad's settling speed,
-    /// over `sqrt(g l)` (the free engine's `PadSettled`).
-    fn guard_at(
-        &self,
-        w: &Walker,
-        i: usize,
-        s: &FullState,
-        sys: &mut PhaseSystem<'_>,
-    ) -> Result<f64, ModelError> {
-        match self.pad(i) {
-            Some(ctx) => {
-                let v = w.velocity(Point::Heel(Leg::Two), &s.q, &s.qd)?;
-                let prm = w.params();
-                let scale = (prm.gravity * prm.leg_length).sqrt();
-                Ok((v[0].hypot(v[1]) - ctx.pad.settle_speed) / scale)
-            }
-            None => transition_guard(w, &self.spec.transitions[i], s, sys),
-        }
     }
 
     /// The hip schedule with the free torques `p` set.
@@ -735,7 +665,7 @@ impl ImposedWalker {
                 // free engine does; the impact then resolves the velocity left.
                 let handover = self.spec.on_pad(i);
                 if handover {
-                    let set = heel_arrival(sim, &s)?.hybrid.constraints(w)?;
+                    let set = pad::heel_arrival(sim, &s)?.hybrid.constraints(w)?;
                     w.project_positions(&set, &mut s.q, 1e-12, 10, &mut ws)?;
                 }
                 let pre = s.hybrid;
@@ -869,45 +799,6 @@ impl ImposedWalker {
         })
     }
 
-    /// The swing heel's normal impulse in the rigid heel-strike that the pad phase after
-    /// segment `i` replaces, at `s` (the end of segment `i`): eq. (15) onto the arrival's
-    /// contacts, with the heel-strike's imposed releases under the paper's impulse rule (the
-    /// new-contact rule keeps every contact). `None` if the solve has no such row.
-    fn rigid_heel_impulse(
-        &self,
-        sim: &Simulator,
-        i: usize,
-        s: &FullState,
-        ws: &mut Workspace,
-    ) -> Result<Option<f64>, ModelError> {
-        let w = sim.walker();
-        let cfg = sim.config();
-        let a = heel_arrival(sim, s)?;
-        let mut h = a.hybrid;
-        if cfg.sim.impulse_rule != ImpulseRule::NewContact {
-            if let Some(Transition::Impact(imp)) = self.spec.transitions.get(i + 1) {
-                for r in &imp.released {
-                    let_go(w, &mut h, &s.q, Unilateral::from(*r));
-                }
-            }
-        }
-        let opts = ImpactOptions {
-            post: PostImpactSet::Imposed,
-            tol_impulse: 0.0,
-            arriving: Some((Leg::Two, FootPoint::Heel)),
-            rigid_ankle: a.rigid_ankle.filter(|l| h.contact[l.index()].on_ground()),
-        };
-        let heel = RowId::Normal(Point::Heel(Leg::Two));
-        Ok(
-            resolve_impact(w, h, &s.q, &s.qd, &opts, ws)?.and_then(|out| {
-                out.impulses
-                    .iter()
-                    .find(|(r, _)| *r == heel)
-                    .map(|(_, v)| *v)
-            }),
-        )
-    }
-
     /// The ankle plan: each segment's start modes, by shooting the segments of `orbit` in
     /// order from the first segment's modes (mode 1 at the stance foot, the swing foot locked,
     /// unless the plan already holds others), the modes each shot ends with starting the next.
@@ -1021,21 +912,6 @@ impl Segments for ImposedWalker {
             }
         }))
     }
-}
-
-/// The swing heel's arrival on the ground at `s`: the contacts, knee and arriving ankle of
-/// `sim`'s rigid heel-strike ([`arrival`]).
-fn heel_arrival(sim: &Simulator, s: &FullState) -> Result<Arrival, ModelError> {
-    let cfg = sim.config();
-    arrival(
-        sim.walker(),
-        &s.hybrid,
-        &s.q,
-        Leg::Two,
-        FootPoint::Heel,
-        cfg.sim.arrival_ankle,
-        cfg.sim.heel_strike_knee,
-    )
 }
 
 /// `u` let go in the hybrid state `h` at the positions `q` (a foot on two points rolls onto
