@@ -22,8 +22,9 @@
 // Index loops mirror the matrix formulas of the doc comments (and the Cholesky recurrences).
 #![allow(clippy::needless_range_loop)]
 
-use crate::dense::{backward, chol_solve, cholesky, cholesky_rel, forward};
+use crate::dense::{backward, chol_solve, cholesky, forward};
 use crate::error::ModelError;
+use crate::reduced::{schur_rows, FactorError, Plan, Reduced};
 use crate::walker::{point_kinematics, JointTorques, Leg, Point, Pose, Walker, MAX_DOF};
 
 /// Largest number of constraint rows a [`ConstraintSet`] may have.
@@ -185,6 +186,8 @@ pub struct ConstraintSet {
     items: Vec<Constraint>,
     names: Vec<String>,
     ids: Vec<RowId>,
+    /// Which coordinate each row eliminates in the KKT solve ([`crate::reduced`]).
+    plan: Plan,
 }
 
 impl ConstraintSet {
@@ -207,6 +210,7 @@ impl ConstraintSet {
             items: items.to_vec(),
             names,
             ids,
+            plan: Plan::new(walker.coords(), items),
         })
     }
     /// The constraints.
@@ -265,6 +269,8 @@ pub struct Workspace {
     lambda: [f64; MAX_ROWS],
     out: [f64; MAX_DOF],
     mbuf: [f64; MAX_DOF * MAX_DOF],
+    /// The factors of the last KKT solve, in the coordinates its constraints leave free.
+    red: Reduced,
 }
 
 impl Default for Workspace {
@@ -284,6 +290,7 @@ impl Default for Workspace {
             lambda: [0.0; MAX_ROWS],
             out: [0.0; MAX_DOF],
             mbuf: [0.0; MAX_DOF * MAX_DOF],
+            red: Reduced::default(),
         }
     }
 }
@@ -438,6 +445,7 @@ impl Walker {
 
     /// Factor the mass matrix already assembled in `ws.mbuf`.
     fn factor_mass_buffer(&self, ws: &mut Workspace) -> Result<(), ModelError> {
+        ws.red.active = false;
         let n = self.dof();
         for i in 0..n {
             for j in 0..n {
@@ -468,6 +476,9 @@ impl Walker {
         self.check_len("qdot", qd)?;
         let pose = Pose::new(q);
         self.constraints_pose(set, &pose, qd, ws)?;
+        if set.plan.n as usize == self.dof() {
+            return self.kkt_reduced(&pose, qd, torques, set, stab, ws);
+        }
         // A constant dimension for each topology's: the loops of the kernel unroll.
         match self.dof() {
             4 => self.kkt_kernel(4, &pose, qd, torques, set, stab, ws),
@@ -545,6 +556,50 @@ impl Walker {
                 + stab.beta * stab.beta * ws.xi[r]);
         }
         refine_kernel(n, m, ws);
+        finite_check(&ws.out[..n], "accelerations")?;
+        finite_check(&ws.lambda[..m], "constraint forces")
+    }
+
+    /// The body of [`Walker::kkt_solve_into`] in the coordinates the constraints leave free
+    /// ([`crate::reduced`]), after the constraint rows are in `ws`.
+    fn kkt_reduced(
+        &self,
+        pose: &Pose,
+        qd: &[f64],
+        torques: &JointTorques,
+        set: &ConstraintSet,
+        stab: Stabilization,
+        ws: &mut Workspace,
+    ) -> Result<(), ModelError> {
+        let n = self.dof().min(MAX_DOF).min(qd.len());
+        let qd = &qd[..n];
+        self.assemble_lower(n, pose, qd, torques, &mut ws.red.mass, &mut ws.f);
+        let m = ws.m.min(MAX_ROWS);
+        let mut b = [0.0; MAX_ROWS];
+        for r in 0..m {
+            // Phi qdot only with a velocity gain (the simulator's is zero).
+            let mut phiqd = 0.0;
+            if stab.alpha != 0.0 {
+                let phi = &ws.phi[r];
+                for k in 0..n {
+                    phiqd += phi[k] * qd[k];
+                }
+            }
+            b[r] = -ws.gamma[r] - 2.0 * stab.alpha * phiqd - stab.beta * stab.beta * ws.xi[r];
+        }
+        ws.red.factor(&set.plan, &ws.phi).map_err(|e| match e {
+            FactorError::Mass { coord, value } => ModelError::SingularMassMatrix {
+                pivot: coord,
+                value,
+            },
+            FactorError::Rows { row, value } => ModelError::SingularConstraints {
+                row: set.row_names().get(row).cloned().unwrap_or_default(),
+                value,
+            },
+        })?;
+        let (x, y) = ws.red.solve(&ws.phi, &ws.f, &b, true);
+        ws.out = x;
+        ws.lambda = y;
         finite_check(&ws.out[..n], "accelerations")?;
         finite_check(&ws.lambda[..m], "constraint forces")
     }
@@ -731,6 +786,14 @@ impl Workspace {
     /// in its first three digits of their disagreement with differences (gait3, gait4, gait5,
     /// prototype, compass gait), while it cost a sixth of a variational step.
     pub(crate) fn solve_factored(&self, a: &mut [[f64; MAX_DOF]], b: &mut [[f64; MAX_ROWS]]) {
+        if self.red.active {
+            for (ac, bc) in a.iter_mut().zip(b.iter_mut()) {
+                let (x, y) = self.red.solve(&self.phi, ac, bc, false);
+                *ac = x;
+                *bc = y;
+            }
+            return;
+        }
         // A constant dimension for each topology's, as the KKT solve: the loops unroll.
         match self.n {
             4 => self.solve_factored_n::<4>(a, b),
@@ -865,45 +928,8 @@ fn refine_kernel(n: usize, m: usize, ws: &mut Workspace) {
 /// `n` by the KKT solve). Fails on dependent rows, named by `set`.
 #[inline(always)]
 fn schur(n: usize, set: &ConstraintSet, ws: &mut Workspace) -> Result<(), ModelError> {
-    let (n, m) = (n.min(MAX_DOF), ws.m.min(MAX_ROWS));
-    // The rows of Phi are sparse (the linear rows have two or three entries, late in q): row
-    // r of Y = L^-1 Phi^T is zero before the first nonzero of Phi's row r, so its forward
-    // substitution, and the dot products of S, start there.
-    let mut first = [0usize; MAX_ROWS];
-    for r in 0..m {
-        ws.y[r] = ws.phi[r];
-        first[r] = ws.phi[r][..n].iter().position(|&v| v != 0.0).unwrap_or(n);
-    }
-    // All rows at once, row of L by row of L: the m substitutions are independent, so they
-    // proceed side by side instead of one latency-bound chain after another.
-    for i in 0..n {
-        let li = &ws.l[i];
-        for r in 0..m {
-            if i < first[r] {
-                continue;
-            }
-            let yr = &mut ws.y[r];
-            let mut s = yr[i];
-            for k in first[r]..i {
-                s -= li[k] * yr[k];
-            }
-            yr[i] = s * li[i];
-        }
-    }
-    let mut smax: f64 = 0.0;
-    for a in 0..m {
-        let ya = &ws.y[a];
-        for b in 0..=a {
-            let yb = &ws.y[b];
-            let mut s = 0.0;
-            for k in first[a].max(first[b])..n {
-                s += ya[k] * yb[k];
-            }
-            ws.s[a][b] = s;
-        }
-        smax = smax.max(ws.s[a][a]);
-    }
-    cholesky_rel(&mut ws.s, m, 1e-13 * smax).map_err(|(pivot, value)| {
+    ws.red.active = false;
+    schur_rows(n, ws.m, &ws.l, &ws.phi, &mut ws.y, &mut ws.s).map_err(|(pivot, value)| {
         ModelError::SingularConstraints {
             row: set.row_names().get(pivot).cloned().unwrap_or_default(),
             value,

@@ -59,6 +59,7 @@ mod dense;
 pub mod derivatives;
 pub mod error;
 pub mod params;
+mod reduced;
 pub mod walker;
 
 pub use constraints::{

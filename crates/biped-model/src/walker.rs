@@ -673,10 +673,11 @@ impl Walker {
         f: &mut [f64; MAX_DOF],
     ) {
         let n = n.min(MAX_DOF);
+        // Whole rows (zero past n in every workspace): fixed-length stores, no memset calls.
         for row in l.iter_mut().take(n) {
-            row[..n].iter_mut().for_each(|v| *v = 0.0);
+            *row = [0.0; MAX_DOF];
         }
-        f[..n].iter_mut().for_each(|v| *v = 0.0);
+        *f = [0.0; MAX_DOF];
         // The constant columns of x_h and y_h, (1, 0) and (0, 1): their entries take the
         // products with 1 and drop those with 0 (adding +-0 to an accumulator that starts at
         // +0 changes no bit; the columns are finite for a finite q).
