@@ -54,6 +54,7 @@
 //! ```
 #![deny(missing_docs)]
 
+mod assembly;
 pub mod constraints;
 mod dense;
 pub mod derivatives;

@@ -31,6 +31,7 @@
 //! constant vectors are `R(kappa_lock) (0, -a)`, and every use of the shank's angle (ankle
 //! deflection, foot lock) adds the offset [`Walker::shank_offset`].
 
+use crate::assembly::{Assembly, MassTerms};
 use crate::error::ModelError;
 use crate::params::{BodyKind, FeetKind, WalkerParams};
 
@@ -385,6 +386,8 @@ pub struct Walker {
     /// entries of `M_q` (each mass adds `m 1 1 + (m 0) 0 = m` to them).
     mass_sum: f64,
     gravity: [f64; 2],
+    /// `M_q` and `F_q` in closed form, for the KKT solve ([`crate::assembly`]).
+    assembly: Assembly,
 }
 
 impl Walker {
@@ -463,13 +466,18 @@ impl Walker {
             .iter()
             .filter_map(|pm| chains[pm.point.slot()].map(|c| (c, pm.mass)))
             .collect();
-        let rotors = [Leg::One, Leg::Two]
+        let rotors: Vec<(usize, f64)> = [Leg::One, Leg::Two]
             .iter()
             .filter_map(|&leg| coords.foot(leg))
             .filter(|_| p.foot.inertia > 0.0)
             .map(|f| (f, p.foot.inertia))
             .collect();
         let mass_sum = mass_chains.iter().fold(0.0, |s, &(_, m)| s + m);
+        let terms: Vec<MassTerms> = mass_chains
+            .iter()
+            .map(|(ch, m)| (ch.terms().iter().map(|t| (t.idx, t.c)).collect(), *m))
+            .collect();
+        let assembly = Assembly::new(coords.n, &terms, &rotors, mass_sum);
         Ok(Walker {
             params,
             coords,
@@ -479,6 +487,7 @@ impl Walker {
             mass_chains,
             rotors,
             gravity,
+            assembly,
         })
     }
 
@@ -657,11 +666,11 @@ impl Walker {
     }
 
     /// The lower triangle of `M_q` (eq. 8, `i >= j`; the upper is left alone) into `l` and
-    /// `F_q` (eq. 9) into `f`, for `n == self.dof()`, in one pass over the point masses (each
-    /// Jacobian computed once): the assembly of the KKT solve of eq. (11), which needs only the
-    /// lower triangle (its Cholesky factor is written over it). Each mass adds
-    /// `(m T_i) . T_j` to entry `(i, j)`, masses in order, then columns in order; inlined with a
-    /// constant `n` by the KKT solve.
+    /// `F_q` (eq. 9) into `f`, for `n == self.dof()`: the assembly of the KKT solve of eq.
+    /// (11), which needs only the lower triangle, in closed form ([`crate::assembly`]: the
+    /// sums over masses of [`Walker::mass_matrix_into`] and
+    /// [`Walker::generalized_forces_into`] done once, when the walker is built); inlined with
+    /// a constant `n` by the KKT solve.
     #[inline(always)]
     pub(crate) fn assemble_lower(
         &self,
@@ -673,42 +682,8 @@ impl Walker {
         f: &mut [f64; MAX_DOF],
     ) {
         let n = n.min(MAX_DOF);
-        // Whole rows (zero past n in every workspace): fixed-length stores, no memset calls.
-        for row in l.iter_mut().take(n) {
-            *row = [0.0; MAX_DOF];
-        }
-        *f = [0.0; MAX_DOF];
-        // The constant columns of x_h and y_h, (1, 0) and (0, 1): their entries take the
-        // products with 1 and drop those with 0 (adding +-0 to an accumulator that starts at
-        // +0 changes no bit; the columns are finite for a finite q).
-        l[0][0] = self.mass_sum;
-        l[1][1] = self.mass_sum;
-        let g = self.gravity;
-        for (chain, m) in &self.mass_chains {
-            let ((cols, len), conv) = rotated_columns(chain, pose, qd);
-            let fm = [m * (g[0] - conv[0]), m * (g[1] - conv[1])];
-            f[0] += fm[0];
-            f[1] += fm[1];
-            let cols = &cols[..len];
-            for &(i, a) in cols {
-                let i = i.min(MAX_DOF - 1);
-                f[i] += a[0] * fm[0] + a[1] * fm[1];
-                let ma = [m * a[0], m * a[1]];
-                let li = &mut l[i];
-                li[0] += ma[0];
-                li[1] += ma[1];
-                for &(j, b) in cols {
-                    if j <= i {
-                        li[j] += ma[0] * b[0] + ma[1] * b[1];
-                    }
-                }
-            }
-        }
-        // The feet's own inertia (MODEL.md 6b variant 2; none by default).
-        for &(k, inertia) in &self.rotors {
-            let k = k.min(MAX_DOF - 1);
-            l[k][k] += inertia;
-        }
+        self.assembly
+            .assemble(n, &pose.sin, &pose.cos, qd, self.gravity, l, f);
         self.add_joint_torques(pose, qd, torques, &mut f[..n]);
     }
 
@@ -886,28 +861,6 @@ fn convective_of(chain: &Chain, pose: &Pose, qd: &[f64]) -> [f64; 2] {
         a[1] -= r[1] * w2;
     }
     a
-}
-
-/// Up to three Jacobian columns `(coordinate index, dp/dq_i)` and how many are used.
-type Columns = ([(usize, [f64; 2]); 3], usize);
-
-/// The Jacobian columns of a chain's rotated terms (`J R(q_i) c`, in chain order, the
-/// constant `x_h` and `y_h` columns left out) and its convective acceleration, each rotation
-/// computed once: the same values as [`jacobian_of`] and [`convective_of`].
-#[inline(always)]
-fn rotated_columns(chain: &Chain, pose: &Pose, qd: &[f64]) -> (Columns, [f64; 2]) {
-    let mut cols = [(0usize, [0.0, 0.0]); 3];
-    let mut a = [0.0, 0.0];
-    let terms = chain.terms();
-    for (col, t) in cols.iter_mut().zip(terms) {
-        let r = pose.rot(t.idx, t.c);
-        *col = (t.idx, [-r[1], r[0]]);
-        let w = qd.get(t.idx).copied().unwrap_or(0.0);
-        let w2 = w * w;
-        a[0] -= r[0] * w2;
-        a[1] -= r[1] * w2;
-    }
-    ((cols, terms.len()), a)
 }
 
 /// Position, Jacobian and convective acceleration of a point, each rotation computed once
