@@ -23,6 +23,7 @@
 //! sums over masses (the definitions); `tests/kkt_elimination_vs_dense_lu.rs` solves the KKT
 //! system from those and compares.
 
+use crate::derivatives::{G_COLS, G_RATES};
 use crate::walker::MAX_DOF;
 
 /// One point mass as the terms `(coordinate index, c)` of its chain and its mass.
@@ -168,6 +169,58 @@ impl Assembly {
             let h = a * sd - b * cd;
             f[i] += w2[j] * h;
             f[j] -= w2[i] * h;
+        }
+    }
+
+    /// The derivatives of `R = M_q q'' - F_q` (without the joint torques) with respect to the
+    /// angles (angle `j` at column `j - 2`) and their rates (at [`G_RATES`]` + j - 2`) at a
+    /// fixed `q''`, added to `gm` (`R` does not depend on `x_h`, `y_h` or their rates): the
+    /// state part of the KKT solve's tangents
+    /// ([`crate::derivatives`]). From the closed form (module docs), with
+    /// `dM_i,x_h/dq_i = -M_i,y_h`, `dM_i,y_h/dq_i = M_i,x_h` and, for a pair, `dM_ij/dD = -h`,
+    /// `dh/dD = M_ij` (`h = A_ij sin D - B_ij cos D`, `D = q_j - q_i`).
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn state_jacobian(
+        &self,
+        s: &[f64; MAX_DOF],
+        c: &[f64; MAX_DOF],
+        qd: &[f64],
+        qdd: &[f64; MAX_DOF],
+        g: [f64; 2],
+        gm: &mut [[f64; G_COLS]; MAX_DOF],
+    ) {
+        let w = |k: usize| qd.get(k).copied().unwrap_or(0.0);
+        for &i in &self.angles[..self.na.min(MAX_DOF)] {
+            let i = i.min(MAX_DOF - 1);
+            let [cx, cy] = self.lin[i];
+            let (si, ci) = (s[i], c[i]);
+            let mx = -(si * cx + ci * cy);
+            let my = ci * cx - si * cy;
+            let wi = w(i);
+            let (ci, vi) = (i.max(2) - 2, G_RATES + i.max(2) - 2);
+            gm[0][ci] += -my * qdd[i] - wi * wi * mx;
+            gm[1][ci] += mx * qdd[i] - wi * wi * my;
+            gm[i][ci] += -my * (qdd[0] - g[0]) + mx * (qdd[1] - g[1]);
+            gm[0][vi] += -2.0 * wi * my;
+            gm[1][vi] += 2.0 * wi * mx;
+        }
+        for &(i, j, a, b) in &self.pairs[..self.npairs.min(MAX_PAIRS)] {
+            let (i, j) = (i.min(MAX_DOF - 1), j.min(MAX_DOF - 1));
+            let cd = c[j] * c[i] + s[j] * s[i];
+            let sd = s[j] * c[i] - c[j] * s[i];
+            let m = a * cd + b * sd;
+            let h = a * sd - b * cd;
+            let (wi, wj) = (w(i), w(j));
+            let ei = -h * qdd[j] - wj * wj * m;
+            let ej = -h * qdd[i] + wi * wi * m;
+            // Pairs are of angles: i > j >= 2.
+            let (ci, cj) = (i.max(2) - 2, j.max(2) - 2);
+            gm[i][cj] += ei;
+            gm[i][ci] -= ei;
+            gm[j][cj] += ej;
+            gm[j][ci] -= ej;
+            gm[i][G_RATES + cj] -= 2.0 * wj * h;
+            gm[j][G_RATES + ci] += 2.0 * wi * h;
         }
     }
 }

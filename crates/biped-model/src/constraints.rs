@@ -271,6 +271,8 @@ pub struct Workspace {
     mbuf: [f64; MAX_DOF * MAX_DOF],
     /// The factors of the last KKT solve, in the coordinates its constraints leave free.
     red: Reduced,
+    /// The pose (sines and cosines) of the last KKT solve, for its tangents.
+    pub(crate) pose: Pose,
 }
 
 impl Default for Workspace {
@@ -291,6 +293,7 @@ impl Default for Workspace {
             out: [0.0; MAX_DOF],
             mbuf: [0.0; MAX_DOF * MAX_DOF],
             red: Reduced::default(),
+            pose: Pose::new(&[]),
         }
     }
 }
@@ -475,6 +478,7 @@ impl Walker {
         self.check_len("q", q)?;
         self.check_len("qdot", qd)?;
         let pose = Pose::new(q);
+        ws.pose = pose;
         self.constraints_pose(set, &pose, qd, ws)?;
         if set.plan.n as usize == self.dof() {
             return self.kkt_reduced(&pose, qd, torques, set, stab, ws);
@@ -597,9 +601,10 @@ impl Walker {
                 value,
             },
         })?;
-        let (x, y) = ws.red.solve(&ws.phi, &ws.f, &b, true);
-        ws.out = x;
-        ws.lambda = y;
+        let (mut x, mut y) = ([ws.f], [b]);
+        ws.red.solve(&ws.phi, &mut x, &mut y, true, true);
+        ws.out = x[0];
+        ws.lambda = y[0];
         finite_check(&ws.out[..n], "accelerations")?;
         finite_check(&ws.lambda[..m], "constraint forces")
     }
@@ -785,13 +790,17 @@ impl Workspace {
     /// the refinement changed none of the step Jacobians of `tests/walker_map_variational.rs`
     /// in its first three digits of their disagreement with differences (gait3, gait4, gait5,
     /// prototype, compass gait), while it cost a sixth of a variational step.
-    pub(crate) fn solve_factored(&self, a: &mut [[f64; MAX_DOF]], b: &mut [[f64; MAX_ROWS]]) {
+    ///
+    /// With `multipliers` false, `y` may be left incomplete (the elimination skips the
+    /// recovery of its eliminated rows); `x` is the same.
+    pub(crate) fn solve_factored(
+        &self,
+        a: &mut [[f64; MAX_DOF]],
+        b: &mut [[f64; MAX_ROWS]],
+        multipliers: bool,
+    ) {
         if self.red.active {
-            for (ac, bc) in a.iter_mut().zip(b.iter_mut()) {
-                let (x, y) = self.red.solve(&self.phi, ac, bc, false);
-                *ac = x;
-                *bc = y;
-            }
+            self.red.solve(&self.phi, a, b, false, multipliers);
             return;
         }
         // A constant dimension for each topology's, as the KKT solve: the loops unroll.
@@ -854,7 +863,11 @@ impl Workspace {
 
 /// [`chol_solve`] on several right-hand sides side by side.
 #[inline(always)]
-fn chol_solve_many(l: &[[f64; MAX_ROWS]; MAX_ROWS], m: usize, xs: &mut [[f64; MAX_ROWS]]) {
+pub(crate) fn chol_solve_many(
+    l: &[[f64; MAX_ROWS]; MAX_ROWS],
+    m: usize,
+    xs: &mut [[f64; MAX_ROWS]],
+) {
     let m = m.min(MAX_ROWS);
     for i in 0..m {
         let li = &l[i];
@@ -882,7 +895,7 @@ pub(crate) const MAX_CHUNK: usize = 8;
 
 /// [`backward`] on several right-hand sides side by side.
 #[inline(always)]
-fn backward_many(l: &[[f64; MAX_DOF]; MAX_DOF], n: usize, xs: &mut [[f64; MAX_DOF]]) {
+pub(crate) fn backward_many(l: &[[f64; MAX_DOF]; MAX_DOF], n: usize, xs: &mut [[f64; MAX_DOF]]) {
     let n = n.min(MAX_DOF);
     for i in (0..n).rev() {
         for x in xs.iter_mut() {

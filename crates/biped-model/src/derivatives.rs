@@ -354,11 +354,6 @@ impl PointKin {
         &self.nz[..self.nnz]
     }
 
-    /// The angles among [`PointKin::cols`] (the columns with a turning part).
-    fn angles(&self) -> &[usize] {
-        &self.nz[2.min(self.nnz)..self.nnz]
-    }
-
     fn new(w: &Walker, p: Point, q: &[f64], qd: &[f64]) -> Result<PointKin, ModelError> {
         PointKin::at(w, p, &Pose::new(q), qd)
     }
@@ -559,6 +554,12 @@ impl KktFactor {
 
 type SolvePair = ([f64; MAX_DOF], [f64; MAX_ROWS]);
 
+/// The rate columns' offset in the tangents' state matrix `G` (one column per angle, the
+/// angles' rates after them).
+pub(crate) const G_RATES: usize = MAX_DOF - 2;
+/// The columns of `G`.
+pub(crate) const G_COLS: usize = 2 * G_RATES;
+
 /// The constrained points of a set with their rows: `(point, [row of x, row of y])`, `None`
 /// for a component not constrained; joint rows (constant `Phi`) as `Joint(row)`.
 enum RowGroup {
@@ -723,44 +724,23 @@ impl Walker {
             ra[i] = [0.0; MAX_DOF];
             rb[i] = [0.0; MAX_ROWS];
         }
-        let pose = Pose::new(q);
+        // The KKT solve's pose when it was at this q (the documented use), else a new one.
+        let pose = if q.get(..n) == Some(&ws.pose.q[..n]) {
+            ws.pose
+        } else {
+            Pose::new(q)
+        };
         let mut kin = PointKin::at(self, Point::Hip, &pose, qd)?;
         let c = *self.coords();
-        let g = self.gravity_vector();
         let (a2, b2) = (2.0 * stab.alpha, stab.beta * stab.beta);
-        // The state part of dR, the same for every tangent, as one matrix `G` (`n x 2n`:
-        // `dR = G (dq, dqdot) + ...`, the `qdot` columns from `MAX_DOF` on), assembled from
-        // the sparse columns and applied to each tangent below.
-        let mut gm = [[0.0; 2 * MAX_DOF]; MAX_DOF];
-        // The point masses: sum_p T_p^T m_p (a_p - g). With `u_j = -rho_j q''_j - s_j
-        // qdot_j^2`, `v_j = -2 rho_j qdot_j`: `dR_j -= m rho_j.(a_p - g) dq_j`, `dR_i += m t_i .
-        // sum_j (u_j dq_j + v_j dqdot_j)`.
-        for pm in self.point_masses() {
-            kin.fill(self, pm.point, &pose, qd)?;
-            let mut ta = [0.0; 2];
-            for &j in kin.cols() {
-                ta[0] += kin.t[j][0] * qdd[j];
-                ta[1] += kin.t[j][1] * qdd[j];
-            }
-            let acc = [kin.conv[0] + ta[0] - g[0], kin.conv[1] + ta[1] - g[1]];
-            let mut u = [[0.0; 2]; MAX_DOF];
-            let mut v = [[0.0; 2]; MAX_DOF];
-            for &j in kin.angles() {
-                gm[j][j] -= pm.mass * dot(kin.rho[j], acc);
-                for comp in 0..2 {
-                    u[j][comp] = -kin.rho[j][comp] * qdd[j] - kin.s[j][comp] * qd[j] * qd[j];
-                    v[j][comp] = -2.0 * kin.rho[j][comp] * qd[j];
-                }
-            }
-            for &i in kin.cols() {
-                let mt = [pm.mass * kin.t[i][0], pm.mass * kin.t[i][1]];
-                let row = &mut gm[i];
-                for &j in kin.angles() {
-                    row[j] += dot(mt, u[j]);
-                    row[MAX_DOF + j] += dot(mt, v[j]);
-                }
-            }
-        }
+        // The state part of dR, the same for every tangent, as one matrix `G`
+        // (`dR = G (dq, dqdot) + ...`), assembled here and applied to each tangent below. `R`
+        // depends on the angles and their rates only (not on `x_h`, `y_h` or their rates), so
+        // `G` keeps those columns: angle `j` at column `j - 2` for `dq_j` and
+        // [`G_RATES`]` + j - 2` for `dqdot_j`.
+        let mut gm = [[0.0; G_COLS]; MAX_DOF];
+        // The point masses: d(sum_p T_p^T m_p (a_p - g)) = d(M_q q'' - F_q), in closed form.
+        self.add_mass_state_jacobian(&pose, qd, qdd, &mut gm);
         // The constraint rows: -Phi^T F_f (into `G`) and C. A joint row's `dC` is
         // `beta^2 Phi dq + 2 alpha Phi dqdot`: nothing without Baumgarte terms.
         let baumgarte = a2 != 0.0 || b2 != 0.0;
@@ -787,7 +767,10 @@ impl Walker {
                     let mut cq = [[0.0; MAX_DOF]; 2];
                     let mut cqd = [[0.0; MAX_DOF]; 2];
                     for &j in kin.cols() {
-                        gm[j][j] += dot(kin.rho[j], f);
+                        // (`rho` is zero on x_h and y_h: their columns are constant.)
+                        if j >= 2 {
+                            gm[j][j - 2] += dot(kin.rho[j], f);
+                        }
                         for comp in 0..2 {
                             cq[comp][j] = -kin.rho[j][comp] * qdd[j]
                                 - kin.s[j][comp] * qd[j] * qd[j]
@@ -830,12 +813,14 @@ impl Walker {
         // Q: its change `dtau` subtracts that from dR.
         let ca = self.params().ankle.damping;
         for (t, r) in tangents.iter().zip(ra.iter_mut()).take(k) {
-            // `(dq, dqdot)` packed at the fixed layout of `G`'s rows (zeros beyond `n`), so
-            // the products run over whole fixed-size rows.
-            const _: () = assert!((2 * MAX_DOF) % 4 == 0, "rows are taken 4 at a time");
-            let mut x = [0.0; 2 * MAX_DOF];
-            x[..n].copy_from_slice(&t.dq[..n]);
-            x[MAX_DOF..MAX_DOF + n].copy_from_slice(&t.dqd[..n]);
+            // The angles of `(dq, dqdot)` packed at the fixed layout of `G`'s rows (zeros
+            // beyond `n`), so the products run over whole fixed-size rows.
+            const _: () = assert!(G_COLS % 4 == 0, "rows are taken 4 at a time");
+            let mut x = [0.0; G_COLS];
+            if n > 2 {
+                x[..n - 2].copy_from_slice(&t.dq[2..n]);
+                x[G_RATES..G_RATES + n - 2].copy_from_slice(&t.dqd[2..n]);
+            }
             for (ri, row) in r.iter_mut().zip(&gm).take(n) {
                 let mut acc = [0.0; 4];
                 for (rc, xc) in row.chunks_exact(4).zip(x.chunks_exact(4)) {
@@ -878,7 +863,8 @@ impl Walker {
     /// m]` (`n` coordinates, `m` rows of `set`). The directional form of
     /// [`Walker::kkt_derivatives_into`] (the same partials, [module docs](self)), for the
     /// variational equations of a few columns: one solve per direction, with the factors of
-    /// the KKT solve itself.
+    /// the KKT solve itself. [`Walker::kkt_tangent_accelerations_into`] gives `dq''` alone,
+    /// for less.
     ///
     /// `ws` must hold [`Walker::kkt_solve_into`] at exactly `(q, qd, torques, set, stab)` (the
     /// factors and the solution are read from it, not recomputed); a workspace of another
@@ -895,6 +881,41 @@ impl Walker {
         tangents: &[KktTangent<'_>],
         dqdd: &mut [f64],
         dlambda: &mut [f64],
+    ) -> Result<(), ModelError> {
+        self.tangents_impl(q, qd, torques, set, stab, ws, tangents, dqdd, Some(dlambda))
+    }
+
+    /// [`Walker::kkt_tangents_into`] without the multipliers' tangents: `dq''` only (the
+    /// variational equations' use). The same `dq''`, bit for bit; the elimination's
+    /// recovery of the eliminated rows' multipliers is skipped ([`crate::reduced`]).
+    #[allow(clippy::too_many_arguments)]
+    pub fn kkt_tangent_accelerations_into(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        torques: &JointTorques,
+        set: &ConstraintSet,
+        stab: Stabilization,
+        ws: &Workspace,
+        tangents: &[KktTangent<'_>],
+        dqdd: &mut [f64],
+    ) -> Result<(), ModelError> {
+        self.tangents_impl(q, qd, torques, set, stab, ws, tangents, dqdd, None)
+    }
+
+    /// The body of [`Walker::kkt_tangents_into`], the multipliers' tangents when asked for.
+    #[allow(clippy::too_many_arguments)]
+    fn tangents_impl(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        torques: &JointTorques,
+        set: &ConstraintSet,
+        stab: Stabilization,
+        ws: &Workspace,
+        tangents: &[KktTangent<'_>],
+        dqdd: &mut [f64],
+        mut dlambda: Option<&mut [f64]>,
     ) -> Result<(), ModelError> {
         self.check_len("q", q)?;
         self.check_len("qdot", qd)?;
@@ -915,12 +936,14 @@ impl Walker {
                 got: dqdd.len(),
             });
         }
-        if dlambda.len() != k * m {
-            return Err(ModelError::DimensionMismatch {
-                what: "tangent multipliers output",
-                expected: k * m,
-                got: dlambda.len(),
-            });
+        if let Some(dl) = &dlambda {
+            if dl.len() != k * m {
+                return Err(ModelError::DimensionMismatch {
+                    what: "tangent multipliers output",
+                    expected: k * m,
+                    got: dl.len(),
+                });
+            }
         }
         let mut qdd = [0.0; MAX_DOF];
         qdd[..n].copy_from_slice(ws.solution());
@@ -942,15 +965,20 @@ impl Walker {
                 chunk,
                 (&mut a[..kc], &mut b[..kc]),
             )?;
-            ws.solve_factored(&mut a[..kc], &mut b[..kc]);
+            ws.solve_factored(&mut a[..kc], &mut b[..kc], dlambda.is_some());
             for i in 0..kc {
                 let col = ci * CHUNK + i;
                 dqdd[col * n..(col + 1) * n].copy_from_slice(&a[i][..n]);
-                dlambda[col * m..(col + 1) * m].copy_from_slice(&b[i][..m]);
+                if let Some(dl) = dlambda.as_deref_mut() {
+                    dl[col * m..(col + 1) * m].copy_from_slice(&b[i][..m]);
+                }
             }
         }
         finite(dqdd, "tangent accelerations")?;
-        finite(dlambda, "tangent constraint forces")
+        match dlambda {
+            Some(dl) => finite(dl, "tangent constraint forces"),
+            None => Ok(()),
+        }
     }
 
     /// [`Walker::kkt_derivatives_into`] with its own workspace, returning the result.

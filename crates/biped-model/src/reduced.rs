@@ -29,8 +29,9 @@
 // Index loops mirror the matrix formulas of the doc comments.
 #![allow(clippy::needless_range_loop)]
 
+use crate::constraints::{backward_many, chol_solve_many, MAX_CHUNK};
 use crate::constraints::{Constraint, MAX_ROWS};
-use crate::dense::{backward, chol_solve, cholesky, cholesky_rel, forward};
+use crate::dense::{cholesky, cholesky_rel};
 use crate::walker::{Coordinates, MAX_DOF};
 
 /// Which coordinate each row of a constraint set eliminates: fixed with the set. Indices as
@@ -276,9 +277,12 @@ impl Reduced {
                 row[b] = mi[plan.keep(b)];
             }
             for &p in &pc[..np] {
+                // M is sparse (the legs' angles do not couple): skip its zeros.
                 let (mip, tp) = (mi[p], &self.t[p]);
-                for b in 0..MAX_DOF {
-                    row[b] += mip * tp[b];
+                if mip != 0.0 {
+                    for b in 0..MAX_DOF {
+                        row[b] += mip * tp[b];
+                    }
                 }
             }
             mt[i] = row;
@@ -325,36 +329,62 @@ impl Reduced {
         Ok(())
     }
 
-    /// Solve `M x - Phi^T y = a`, `Phi x = b` (`phi` the full rows the factors were made
-    /// from), with one step of refinement on the kept rows when `refine`.
+    /// Solve `M x - Phi^T y = a`, `Phi x = b` in place for up to [`MAX_CHUNK`] right-hand
+    /// sides side by side (`a` becomes `x`, `b` becomes `y`; `phi` the full rows the factors
+    /// were made from), with one step of refinement on the kept rows when `refine`. The
+    /// columns' substitutions are independent chains, interleaved. Without `multipliers`,
+    /// `b` gets the kept rows' multipliers only (the eliminated rows' recovery is skipped).
     pub(crate) fn solve(
         &self,
         phi: &[[f64; MAX_DOF]; MAX_ROWS],
-        a: &[f64; MAX_DOF],
-        b: &[f64; MAX_ROWS],
+        a: &mut [[f64; MAX_DOF]],
+        b: &mut [[f64; MAX_ROWS]],
         refine: bool,
-    ) -> ([f64; MAX_DOF], [f64; MAX_ROWS]) {
-        match (self.plan.n as usize, self.plan.nr as usize) {
-            (8, 2) => self.solve_with(8, 2, phi, a, b, refine),
-            (8, 3) => self.solve_with(8, 3, phi, a, b, refine),
-            (8, 4) => self.solve_with(8, 4, phi, a, b, refine),
-            (8, 5) => self.solve_with(8, 5, phi, a, b, refine),
-            (8, 6) => self.solve_with(8, 6, phi, a, b, refine),
-            (n, nr) => self.solve_with(n, nr, phi, a, b, refine),
+        multipliers: bool,
+    ) {
+        let kc = a.len().min(b.len());
+        if kc <= 1 {
+            self.solve_k::<1>(phi, a, b, refine, multipliers);
+        } else if kc <= 4 {
+            self.solve_k::<4>(phi, a, b, refine, multipliers);
+        } else {
+            self.solve_k::<MAX_CHUNK>(phi, a, b, refine, multipliers);
         }
     }
 
-    /// [`Reduced::solve`] for `n` coordinates, `nr` of them free.
+    /// [`Reduced::solve`] with scratch for `K` columns.
     #[inline(always)]
-    fn solve_with(
+    fn solve_k<const K: usize>(
+        &self,
+        phi: &[[f64; MAX_DOF]; MAX_ROWS],
+        a: &mut [[f64; MAX_DOF]],
+        b: &mut [[f64; MAX_ROWS]],
+        refine: bool,
+        multipliers: bool,
+    ) {
+        match (self.plan.n as usize, self.plan.nr as usize) {
+            (8, 2) => self.solve_with::<K>(8, 2, phi, a, b, refine, multipliers),
+            (8, 3) => self.solve_with::<K>(8, 3, phi, a, b, refine, multipliers),
+            (8, 4) => self.solve_with::<K>(8, 4, phi, a, b, refine, multipliers),
+            (8, 5) => self.solve_with::<K>(8, 5, phi, a, b, refine, multipliers),
+            (8, 6) => self.solve_with::<K>(8, 6, phi, a, b, refine, multipliers),
+            (n, nr) => self.solve_with::<K>(n, nr, phi, a, b, refine, multipliers),
+        }
+    }
+
+    /// [`Reduced::solve`] for `n` coordinates, `nr` of them free, at most `K` columns.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn solve_with<const K: usize>(
         &self,
         n: usize,
         nr: usize,
         phi: &[[f64; MAX_DOF]; MAX_ROWS],
-        a: &[f64; MAX_DOF],
-        b: &[f64; MAX_ROWS],
+        a: &mut [[f64; MAX_DOF]],
+        b: &mut [[f64; MAX_ROWS]],
         refine: bool,
-    ) -> ([f64; MAX_DOF], [f64; MAX_ROWS]) {
+        multipliers: bool,
+    ) {
         let plan = &self.plan;
         let (n, nr, np, nk) = (
             n.min(MAX_DOF),
@@ -362,137 +392,185 @@ impl Reduced {
             (plan.np as usize).min(MAX_DOF),
             (plan.nk as usize).min(MAX_ROWS),
         );
+        let kc = a.len().min(b.len()).min(K);
+        let (a, b) = (&mut a[..kc], &mut b[..kc]);
         let pv = |c: usize| plan.piv(c);
-        // The particular solution d (nonzero at the pivots only), by forward substitution.
-        let mut d = [0.0; MAX_DOF];
+        // The particular solutions d (nonzero at the pivots only), by forward substitution.
+        let mut d = [[0.0; MAX_DOF]; K];
         for c in 0..np {
             let (r, p) = pv(c);
-            let mut v = b[r];
-            for e in 0..c {
-                let (_, pe) = pv(e);
-                v -= phi[r][pe] * d[pe];
-            }
-            d[p] = v;
-        }
-        // g = a - M d, F_r = T^T g.
-        let mut g = *a;
-        for c in 0..np {
-            let (_, p) = pv(c);
-            let dp = d[p];
-            if dp != 0.0 {
-                for i in 0..n {
-                    g[i] -= self.mass[i][p] * dp;
+            for (dc, bc) in d.iter_mut().zip(b.iter()) {
+                let mut v = bc[r];
+                for e in 0..c {
+                    let (_, pe) = pv(e);
+                    v -= phi[r][pe] * dc[pe];
                 }
+                dc[p] = v;
             }
         }
-        let mut w = [0.0; MAX_DOF];
-        for k in 0..nr {
-            let mut v = g[plan.keep(k)];
+        // g = a - M d, then w = T^T g (F_r).
+        let mut w = [[0.0; MAX_DOF]; K];
+        for ((wc, ac), dc) in w.iter_mut().zip(a.iter()).zip(d.iter()) {
+            let mut g = *ac;
             for c in 0..np {
                 let (_, p) = pv(c);
-                v += self.t[p][k] * g[p];
-            }
-            w[k] = v;
-        }
-        // The kept rows' right-hand side b_K - Phi_K d.
-        let mut bk = [0.0; MAX_ROWS];
-        for k in 0..nk {
-            let r = plan.kept(k);
-            let mut v = b[r];
-            for c in 0..np {
-                let (_, p) = pv(c);
-                v -= phi[r][p] * d[p];
-            }
-            bk[k] = v;
-        }
-        // The reduced Schur solve: w = L^-1 F_r, S lk = bk - Y^T w, u = L^-T (w + Y lk).
-        forward(&self.l, nr, &mut w);
-        let mut lk = [0.0; MAX_ROWS];
-        for k in 0..nk {
-            let yk = &self.y[k];
-            let mut v = bk[k];
-            for j in 0..nr {
-                v -= yk[j] * w[j];
-            }
-            lk[k] = v;
-        }
-        chol_solve(&self.s, nk, &mut lk);
-        let mut u = w;
-        for k in 0..nk {
-            let (yk, lv) = (&self.y[k], lk[k]);
-            for j in 0..nr {
-                u[j] += yk[j] * lv;
-            }
-        }
-        backward(&self.l, nr, &mut u);
-        if refine && nk > 0 {
-            let mut dl = [0.0; MAX_ROWS];
-            for k in 0..nk {
-                let pk = &self.phir[k];
-                let mut v = bk[k];
-                for j in 0..nr {
-                    v -= pk[j] * u[j];
-                }
-                dl[k] = v;
-            }
-            chol_solve(&self.s, nk, &mut dl);
-            let mut du = [0.0; MAX_DOF];
-            for k in 0..nk {
-                let (yk, lv) = (&self.y[k], dl[k]);
-                for j in 0..nr {
-                    du[j] += yk[j] * lv;
+                // Zero at a joint row's pivot (its right-hand side is zero without Baumgarte
+                // terms, and so its tangents').
+                let (dp, mp) = (dc[p], &self.mass[p]);
+                if dp != 0.0 {
+                    for i in 0..MAX_DOF {
+                        g[i] -= mp[i] * dp;
+                    }
                 }
             }
-            backward(&self.l, nr, &mut du);
-            for j in 0..nr {
-                u[j] += du[j];
-            }
-            for k in 0..nk {
-                lk[k] += dl[k];
-            }
-        }
-        // x = T u + d.
-        let mut x = [0.0; MAX_DOF];
-        for k in 0..nr {
-            x[plan.keep(k)] = u[k];
-        }
-        for c in 0..np {
-            let (_, p) = pv(c);
-            let tp = &self.t[p];
-            let mut v = d[p];
             for k in 0..nr {
-                v += tp[k] * u[k];
+                wc[k] = g[plan.keep(k)];
             }
-            x[p] = v;
-        }
-        // The multipliers: the kept ones, then the eliminated ones from the pivots' rows of
-        // Phi^T y = M x - a, in reverse substitution order. M x by columns (M symmetric):
-        // independent fixed-length sums, not one dot product after another.
-        let mut y = [0.0; MAX_ROWS];
-        for k in 0..nk {
-            y[plan.kept(k)] = lk[k];
-        }
-        let mut mx = [0.0; MAX_DOF];
-        for j in 0..n {
-            let (mj, xj) = (&self.mass[j], x[j]);
-            for i in 0..MAX_DOF {
-                mx[i] += mj[i] * xj;
+            for c in 0..np {
+                let (_, p) = pv(c);
+                let (gp, tp) = (g[p], &self.t[p]);
+                for k in 0..MAX_DOF {
+                    wc[k] += tp[k] * gp;
+                }
             }
         }
-        for c in (0..np).rev() {
-            let (r, p) = pv(c);
-            let mut v = mx[p] - a[p];
+        // The kept rows' right-hand sides b_K - Phi_K d.
+        let mut lk = [[0.0; MAX_ROWS]; K];
+        for ((lc, bc), dc) in lk.iter_mut().zip(b.iter()).zip(d.iter()) {
             for k in 0..nk {
-                let rk = plan.kept(k);
-                v -= phi[rk][p] * y[rk];
+                let r = plan.kept(k);
+                let mut v = bc[r];
+                for c in 0..np {
+                    let (_, p) = pv(c);
+                    v -= phi[r][p] * dc[p];
+                }
+                lc[k] = v;
             }
-            for e in c + 1..np {
-                let (re, _) = pv(e);
-                v -= phi[re][p] * y[re];
-            }
-            y[r] = v;
         }
-        (x, y)
+        let bk = lk;
+        // The reduced Schur solve: w = L^-1 F_r, S lk = bk - Y^T w, u = L^-T (w + Y lk).
+        forward_many(&self.l, nr, &mut w[..kc]);
+        for (lc, wc) in lk.iter_mut().zip(w.iter()).take(kc) {
+            for k in 0..nk {
+                let yk = &self.y[k];
+                let mut v = lc[k];
+                for j in 0..nr {
+                    v -= yk[j] * wc[j];
+                }
+                lc[k] = v;
+            }
+        }
+        chol_solve_many(&self.s, nk, &mut lk[..kc]);
+        let mut u = w;
+        for (uc, lc) in u.iter_mut().zip(lk.iter()).take(kc) {
+            for k in 0..nk {
+                let (yk, lv) = (&self.y[k], lc[k]);
+                for j in 0..MAX_DOF {
+                    uc[j] += yk[j] * lv;
+                }
+            }
+        }
+        backward_many(&self.l, nr, &mut u[..kc]);
+        if refine && nk > 0 {
+            let mut dl = [[0.0; MAX_ROWS]; K];
+            for ((dlc, bc), uc) in dl.iter_mut().zip(bk.iter()).zip(u.iter()).take(kc) {
+                for k in 0..nk {
+                    let pk = &self.phir[k];
+                    let mut v = bc[k];
+                    for j in 0..nr {
+                        v -= pk[j] * uc[j];
+                    }
+                    dlc[k] = v;
+                }
+            }
+            chol_solve_many(&self.s, nk, &mut dl[..kc]);
+            let mut du = [[0.0; MAX_DOF]; K];
+            for (duc, dlc) in du.iter_mut().zip(dl.iter()).take(kc) {
+                for k in 0..nk {
+                    let (yk, lv) = (&self.y[k], dlc[k]);
+                    for j in 0..MAX_DOF {
+                        duc[j] += yk[j] * lv;
+                    }
+                }
+            }
+            backward_many(&self.l, nr, &mut du[..kc]);
+            for c in 0..kc {
+                for j in 0..MAX_DOF {
+                    u[c][j] += du[c][j];
+                }
+                for k in 0..nk {
+                    lk[c][k] += dl[c][k];
+                }
+            }
+        }
+        for c in 0..kc {
+            let (uc, dc) = (&u[c], &d[c]);
+            // x = T u + d.
+            let mut x = [0.0; MAX_DOF];
+            for k in 0..nr {
+                x[plan.keep(k)] = uc[k];
+            }
+            for e in 0..np {
+                let (_, p) = pv(e);
+                let tp = &self.t[p];
+                let mut v = dc[p];
+                for k in 0..nr {
+                    v += tp[k] * uc[k];
+                }
+                x[p] = v;
+            }
+            // The multipliers: the kept ones, then the eliminated ones from the pivots' rows
+            // of Phi^T y = M x - a, in reverse substitution order. M x by columns (M
+            // symmetric): independent fixed-length sums, not one dot product after another.
+            let mut y = [0.0; MAX_ROWS];
+            for k in 0..nk {
+                y[plan.kept(k)] = lk[c][k];
+            }
+            if !multipliers {
+                a[c] = x;
+                b[c] = y;
+                continue;
+            }
+            let mut mx = [0.0; MAX_DOF];
+            for j in 0..n {
+                let (mj, xj) = (&self.mass[j], x[j]);
+                for i in 0..MAX_DOF {
+                    mx[i] += mj[i] * xj;
+                }
+            }
+            let ac = &a[c];
+            for e in (0..np).rev() {
+                let (r, p) = pv(e);
+                let mut v = mx[p] - ac[p];
+                for k in 0..nk {
+                    let rk = plan.kept(k);
+                    v -= phi[rk][p] * y[rk];
+                }
+                for f in e + 1..np {
+                    let (rf, _) = pv(f);
+                    v -= phi[rf][p] * y[rf];
+                }
+                y[r] = v;
+            }
+            a[c] = x;
+            b[c] = y;
+        }
+    }
+}
+
+/// [`crate::dense::forward`] on several right-hand sides side by side.
+#[inline(always)]
+fn forward_many(l: &[[f64; MAX_DOF]; MAX_DOF], n: usize, xs: &mut [[f64; MAX_DOF]]) {
+    let n = n.min(MAX_DOF);
+    for i in 0..n {
+        let li = &l[i];
+        for x in xs.iter_mut() {
+            let mut v = x[i];
+            for k in 0..i {
+                v -= li[k] * x[k];
+            }
+            x[i] = v * li[i];
+        }
     }
 }
 

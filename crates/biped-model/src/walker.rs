@@ -687,6 +687,20 @@ impl Walker {
         self.add_joint_torques(pose, qd, torques, &mut f[..n]);
     }
 
+    /// `d(M_q q'' - F_q)/d(q, qdot)` at a fixed `q''`, without the joint torques, added to
+    /// `gm` (the angles' columns, then their rates'), in closed form
+    /// ([`crate::assembly`]).
+    pub(crate) fn add_mass_state_jacobian(
+        &self,
+        pose: &Pose,
+        qd: &[f64],
+        qdd: &[f64; MAX_DOF],
+        gm: &mut [[f64; crate::derivatives::G_COLS]; MAX_DOF],
+    ) {
+        self.assembly
+            .state_jacobian(&pose.sin, &pose.cos, qd, qdd, self.gravity, gm);
+    }
+
     fn add_joint_torques(&self, pose: &Pose, qd: &[f64], torques: &JointTorques, out: &mut [f64]) {
         if let Some((p, f)) = torques.point_force {
             if let Some(chain) = &self.chains[p.slot()] {

@@ -26,6 +26,7 @@
 //!   above contracted with the direction (to `TOL / 100`: the same partials, another solve)
 //!   and against the fourth-order difference of the solve along the direction, step `h`
 //!   (to `TOL`, relative to the largest entry).
+//!   `kkt_tangent_accelerations_into` gives the same `dq''`, bit for bit.
 //!
 //! The disagreement is measured row by row: `max_j |exact_ij - diff_ij| / max_j |diff_ij|`
 //! (rows whose largest entry is below `1e-8` of the whole matrix's are measured against that
@@ -326,6 +327,11 @@ fn check_case_h(w: &Walker, case: Case, stab: Stabilization, seed: u64, hx: f64,
             &q, &qd, &tq, &set, stab, &ws, &tangents, &mut tqdd, &mut tlam,
         )
         .unwrap();
+        // The accelerations alone (the variational equations' call): the same bits.
+        let mut alone = vec![0.0; 3 * n];
+        w.kkt_tangent_accelerations_into(&q, &qd, &tq, &set, stab, &ws, &tangents, &mut alone)
+            .unwrap();
+        assert_eq!(alone, tqdd, "dq'' without the multipliers' tangents");
         for (t, (dq, dqd, du)) in dirs.iter().enumerate() {
             let dx: Vec<f64> = dq.iter().chain(dqd).copied().collect();
             let contract = |row: &[f64], rowu: &[f64; TORQUE_INPUTS]| -> f64 {

@@ -71,9 +71,8 @@ pub struct VariationalPhase<'a> {
     /// `2n + HEEL_OFF_ROWS`.
     m: usize,
     k: usize,
-    /// Tangent accelerations and multipliers of one chunk of columns (scratch).
+    /// Tangent accelerations of one chunk of columns (scratch).
     dqdd: Vec<f64>,
-    dlam: Vec<f64>,
     /// Which ankles are in their heel-off mode (their `c` enters the vector field).
     heel_off: [bool; 2],
     error: Option<ModelError>,
@@ -139,7 +138,6 @@ impl<'a> VariationalPhase<'a> {
             m,
             k,
             dqdd: Vec::new(),
-            dlam: Vec::new(),
             heel_off,
             error: None,
         }
@@ -198,9 +196,7 @@ impl<'a> VariationalPhase<'a> {
             None => None,
         };
         let (ws, tq) = sys.last_solve();
-        let rows = sys.constraints().rows();
         self.dqdd.resize(CHUNK * n, 0.0);
-        self.dlam.resize(CHUNK * rows, 0.0);
         for (ci, chunk) in phi.chunks(CHUNK * m).enumerate() {
             let mut tangents = [KktTangent {
                 dq: &[],
@@ -234,7 +230,7 @@ impl<'a> VariationalPhase<'a> {
                 }
             }
             let kc = chunk.len() / m;
-            w.kkt_tangents_into(
+            w.kkt_tangent_accelerations_into(
                 q,
                 qd,
                 tq,
@@ -243,7 +239,6 @@ impl<'a> VariationalPhase<'a> {
                 ws,
                 &tangents[..kc],
                 &mut self.dqdd[..kc * n],
-                &mut self.dlam[..kc * rows],
             )?;
             for (i, col) in chunk.chunks_exact(m).enumerate() {
                 let j = ci * CHUNK + i;
