@@ -18,6 +18,13 @@
 //! `q'' = M_q^-1 (F_q + Phi^T F_f)`. The impact system is the same with `F_q -> M_q qdot^-`,
 //! `gamma -> 0`. Both need independent constraint rows (`S` positive definite); dependent rows
 //! are reported by name. Everything works in fixed-capacity arrays: no allocation per solve.
+//!
+//! [`Walker::kkt_solve_into`] solves the same system with fewer unknowns: each row that can
+//! eliminates one coordinate (the coupling's `theta3`, the knee lock's `theta2s`, a locked
+//! foot's angle, the first contact's `x_h` and `y_h`), and the Schur complement is taken of
+//! the rows left, in the free coordinates (`crate::reduced`; phase B of the seven-link walker:
+//! 4 free coordinates and 1 row instead of 8 and 5), with `M_q` and `F_q` in closed form
+//! (`crate::assembly`). The impact solve and the projections keep the Schur complement above.
 
 // Index loops mirror the matrix formulas of the doc comments (and the Cholesky recurrences).
 #![allow(clippy::needless_range_loop)]
