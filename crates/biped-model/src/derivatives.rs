@@ -887,7 +887,7 @@ impl Walker {
 
     /// [`Walker::kkt_tangents_into`] without the multipliers' tangents: `dq''` only (the
     /// variational equations' use). The same `dq''`, bit for bit; the elimination's
-    /// recovery of the eliminated rows' multipliers is skipped ([`crate::reduced`]).
+    /// X
     #[allow(clippy::too_many_arguments)]
     pub fn kkt_tangent_accelerations_into(
         &self,
