@@ -210,8 +210,12 @@ impl Reduced {
         plan: &Plan,
         phi: &[[f64; MAX_DOF]; MAX_ROWS],
     ) -> Result<(), FactorError> {
-        // Constant dimensions for the seven-link walker's sets: the loops unroll.
+        // Constant dimensions for the compass gait's and the seven-link walker's sets: the
+        // loops unroll.
         match (plan.n as usize, plan.nr as usize) {
+            (4, 1) => self.factor_with(4, 1, plan, phi),
+            (4, 2) => self.factor_with(4, 2, plan, phi),
+            (4, 3) => self.factor_with(4, 3, plan, phi),
             (8, 2) => self.factor_with(8, 2, plan, phi),
             (8, 3) => self.factor_with(8, 3, plan, phi),
             (8, 4) => self.factor_with(8, 4, plan, phi),
@@ -363,6 +367,9 @@ impl Reduced {
         multipliers: bool,
     ) {
         match (self.plan.n as usize, self.plan.nr as usize) {
+            (4, 1) => self.solve_with::<K>(4, 1, phi, a, b, refine, multipliers),
+            (4, 2) => self.solve_with::<K>(4, 2, phi, a, b, refine, multipliers),
+            (4, 3) => self.solve_with::<K>(4, 3, phi, a, b, refine, multipliers),
             (8, 2) => self.solve_with::<K>(8, 2, phi, a, b, refine, multipliers),
             (8, 3) => self.solve_with::<K>(8, 3, phi, a, b, refine, multipliers),
             (8, 4) => self.solve_with::<K>(8, 4, phi, a, b, refine, multipliers),
