@@ -117,6 +117,14 @@ impl Assembly {
         }
     }
 
+    /// `(M_i,x_h, M_i,y_h)` of angle `i`: `J R(q_i) C_i`.
+    #[inline(always)]
+    fn hip_entries(&self, i: usize, s: &[f64; MAX_DOF], c: &[f64; MAX_DOF]) -> (f64, f64) {
+        let [cx, cy] = self.lin[i];
+        let (si, ci) = (s[i], c[i]);
+        (-(si * cx + ci * cy), ci * cx - si * cy)
+    }
+
     /// The lower triangle of `M_q` into `l` (rows `..n` zeroed first) and `F_q` without the
     /// joint torques into `f`, at the angles' sines `s` and cosines `c` and the velocity `qd`,
     /// with gravity `g` (module docs).
@@ -146,10 +154,7 @@ impl Assembly {
         let (mut fx, mut fy) = (self.mass_sum * g[0], self.mass_sum * g[1]);
         for &i in &self.angles[..self.na.min(MAX_DOF)] {
             let i = i.min(MAX_DOF - 1);
-            let [cx, cy] = self.lin[i];
-            let (si, ci) = (s[i], c[i]);
-            let mx = -(si * cx + ci * cy);
-            let my = ci * cx - si * cy;
+            let (mx, my) = self.hip_entries(i, s, c);
             let li = &mut l[i];
             li[0] = mx;
             li[1] = my;
@@ -162,9 +167,7 @@ impl Assembly {
         f[1] = fy;
         for &(i, j, a, b) in &self.pairs[..self.npairs.min(MAX_PAIRS)] {
             let (i, j) = (i.min(MAX_DOF - 1), j.min(MAX_DOF - 1));
-            // D = q_j - q_i.
-            let cd = c[j] * c[i] + s[j] * s[i];
-            let sd = s[j] * c[i] - c[j] * s[i];
+            let (cd, sd) = cos_sin_difference(i, j, s, c);
             l[i][j] = a * cd + b * sd;
             let h = a * sd - b * cd;
             f[i] += w2[j] * h;
@@ -192,10 +195,7 @@ impl Assembly {
         let w = |k: usize| qd.get(k).copied().unwrap_or(0.0);
         for &i in &self.angles[..self.na.min(MAX_DOF)] {
             let i = i.min(MAX_DOF - 1);
-            let [cx, cy] = self.lin[i];
-            let (si, ci) = (s[i], c[i]);
-            let mx = -(si * cx + ci * cy);
-            let my = ci * cx - si * cy;
+            let (mx, my) = self.hip_entries(i, s, c);
             let wi = w(i);
             let (ci, vi) = (i.max(2) - 2, G_RATES + i.max(2) - 2);
             gm[0][ci] += -my * qdd[i] - wi * wi * mx;
@@ -206,8 +206,7 @@ impl Assembly {
         }
         for &(i, j, a, b) in &self.pairs[..self.npairs.min(MAX_PAIRS)] {
             let (i, j) = (i.min(MAX_DOF - 1), j.min(MAX_DOF - 1));
-            let cd = c[j] * c[i] + s[j] * s[i];
-            let sd = s[j] * c[i] - c[j] * s[i];
+            let (cd, sd) = cos_sin_difference(i, j, s, c);
             let m = a * cd + b * sd;
             let h = a * sd - b * cd;
             let (wi, wj) = (w(i), w(j));
@@ -223,4 +222,10 @@ impl Assembly {
             gm[j][G_RATES + ci] += 2.0 * wi * h;
         }
     }
+}
+
+/// `(cos D, sin D)` of `D = q_j - q_i` from the angles' sines and cosines.
+#[inline(always)]
+fn cos_sin_difference(i: usize, j: usize, s: &[f64; MAX_DOF], c: &[f64; MAX_DOF]) -> (f64, f64) {
+    (c[j] * c[i] + s[j] * s[i], s[j] * c[i] - c[j] * s[i])
 }

@@ -29,7 +29,7 @@
 // Index loops mirror the matrix formulas of the doc comments (and the Cholesky recurrences).
 #![allow(clippy::needless_range_loop)]
 
-use crate::dense::{backward, chol_solve, cholesky, forward};
+use crate::dense::{backward, chol_solve, cholesky};
 use crate::error::ModelError;
 use crate::reduced::{schur_rows, FactorError, Plan, Reduced};
 use crate::walker::{point_kinematics, JointTorques, Leg, Point, Pose, Walker, MAX_DOF};
@@ -271,7 +271,6 @@ pub struct Workspace {
     y: [[f64; MAX_DOF]; MAX_ROWS],
     s: [[f64; MAX_ROWS]; MAX_ROWS],
     f: [f64; MAX_DOF],
-    w: [f64; MAX_DOF],
     defect: [f64; MAX_ROWS],
     lambda: [f64; MAX_ROWS],
     out: [f64; MAX_DOF],
@@ -294,7 +293,6 @@ impl Default for Workspace {
             y: [[0.0; MAX_DOF]; MAX_ROWS],
             s: [[0.0; MAX_ROWS]; MAX_ROWS],
             f: [0.0; MAX_DOF],
-            w: [0.0; MAX_DOF],
             defect: [0.0; MAX_ROWS],
             lambda: [0.0; MAX_ROWS],
             out: [0.0; MAX_DOF],
@@ -484,91 +482,17 @@ impl Walker {
     ) -> Result<(), ModelError> {
         self.check_len("q", q)?;
         self.check_len("qdot", qd)?;
+        if set.plan.n as usize != self.dof() {
+            return Err(ModelError::DimensionMismatch {
+                what: "coordinates of the walker the constraint set was built for",
+                expected: self.dof(),
+                got: set.plan.n as usize,
+            });
+        }
         let pose = Pose::new(q);
         ws.pose = pose;
         self.constraints_pose(set, &pose, qd, ws)?;
-        if set.plan.n as usize == self.dof() {
-            return self.kkt_reduced(&pose, qd, torques, set, stab, ws);
-        }
-        // A constant dimension for each topology's: the loops of the kernel unroll.
-        match self.dof() {
-            4 => self.kkt_kernel(4, &pose, qd, torques, set, stab, ws),
-            5 => self.kkt_kernel(5, &pose, qd, torques, set, stab, ws),
-            6 => self.kkt_kernel(6, &pose, qd, torques, set, stab, ws),
-            7 => self.kkt_kernel(7, &pose, qd, torques, set, stab, ws),
-            8 => self.kkt_kernel(8, &pose, qd, torques, set, stab, ws),
-            n => self.kkt_kernel(n, &pose, qd, torques, set, stab, ws),
-        }
-    }
-
-    /// The body of [`Walker::kkt_solve_into`] (eq. 11) for `n == self.dof()`, after the
-    /// constraint rows are in `ws`: `M_q = L L^T` (lower triangle only), the Schur complement
-    /// `S = Y^T Y`, `S F_f = -gamma - Y^T L^-1 F_q`, `q'' = L^-T (L^-1 F_q + Y F_f)`, one step of
-    /// refinement. Inlined with a constant `n`.
-    #[allow(clippy::too_many_arguments)]
-    #[inline(always)]
-    fn kkt_kernel(
-        &self,
-        n: usize,
-        pose: &Pose,
-        qd: &[f64],
-        torques: &JointTorques,
-        set: &ConstraintSet,
-        stab: Stabilization,
-        ws: &mut Workspace,
-    ) -> Result<(), ModelError> {
-        let n = n.min(MAX_DOF).min(qd.len());
-        let qd = &qd[..n];
-        self.assemble_lower(n, pose, qd, torques, &mut ws.l, &mut ws.f);
-        cholesky(&mut ws.l, n)
-            .map_err(|(pivot, value)| ModelError::SingularMassMatrix { pivot, value })?;
-        schur(n, set, ws)?;
-        let m = ws.m.min(MAX_ROWS);
-        // w = L^-1 F
-        ws.w = ws.f;
-        forward(&ws.l, n, &mut ws.w);
-        // S lambda = -gamma - stab - Y^T w   (Phi M^-1 F = Y^T w, row by row)
-        for r in 0..m {
-            let (phi, y) = (&ws.phi[r], &ws.y[r]);
-            let mut phiqd = 0.0;
-            for k in 0..n {
-                phiqd += phi[k] * qd[k];
-            }
-            let mut yw = 0.0;
-            for k in 0..n {
-                yw += y[k] * ws.w[k];
-            }
-            ws.lambda[r] =
-                -ws.gamma[r] - 2.0 * stab.alpha * phiqd - stab.beta * stab.beta * ws.xi[r] - yw;
-        }
-        chol_solve(&ws.s, m, &mut ws.lambda);
-        // q'' = L^-T (w + Y lambda)
-        for k in 0..n {
-            let mut v = ws.w[k];
-            for r in 0..m {
-                v += ws.y[r][k] * ws.lambda[r];
-            }
-            ws.out[k] = v;
-        }
-        backward(&ws.l, n, &mut ws.out);
-        // One step of iterative refinement on the constraint rows (S can be ill-conditioned:
-        // a flat foot's inertia about its ankle is ~1e-4 of the hip's).
-        for r in 0..m {
-            let phi = &ws.phi[r];
-            let mut phiqd = 0.0;
-            let mut phiqdd = 0.0;
-            for k in 0..n {
-                phiqd += phi[k] * qd[k];
-                phiqdd += phi[k] * ws.out[k];
-            }
-            ws.defect[r] = -(phiqdd
-                + ws.gamma[r]
-                + 2.0 * stab.alpha * phiqd
-                + stab.beta * stab.beta * ws.xi[r]);
-        }
-        refine_kernel(n, m, ws);
-        finite_check(&ws.out[..n], "accelerations")?;
-        finite_check(&ws.lambda[..m], "constraint forces")
+        self.kkt_reduced(&pose, qd, torques, set, stab, ws)
     }
 
     /// The body of [`Walker::kkt_solve_into`] in the coordinates the constraints leave free

@@ -469,15 +469,7 @@ impl Reduced {
         }
         chol_solve_many(&self.s, nk, &mut lk[..kc]);
         let mut u = w;
-        for (uc, lc) in u.iter_mut().zip(lk.iter()).take(kc) {
-            for k in 0..nk {
-                let (yk, lv) = (&self.y[k], lc[k]);
-                for j in 0..MAX_DOF {
-                    uc[j] += yk[j] * lv;
-                }
-            }
-        }
-        backward_many(&self.l, nr, &mut u[..kc]);
+        self.back_from_rows(nr, nk, &lk[..kc], &mut u[..kc]);
         if refine && nk > 0 {
             let mut dl = [[0.0; MAX_ROWS]; K];
             for ((dlc, bc), uc) in dl.iter_mut().zip(bk.iter()).zip(u.iter()).take(kc) {
@@ -492,15 +484,7 @@ impl Reduced {
             }
             chol_solve_many(&self.s, nk, &mut dl[..kc]);
             let mut du = [[0.0; MAX_DOF]; K];
-            for (duc, dlc) in du.iter_mut().zip(dl.iter()).take(kc) {
-                for k in 0..nk {
-                    let (yk, lv) = (&self.y[k], dlc[k]);
-                    for j in 0..MAX_DOF {
-                        duc[j] += yk[j] * lv;
-                    }
-                }
-            }
-            backward_many(&self.l, nr, &mut du[..kc]);
+            self.back_from_rows(nr, nk, &dl[..kc], &mut du[..kc]);
             for c in 0..kc {
                 for j in 0..MAX_DOF {
                     u[c][j] += du[c][j];
@@ -562,6 +546,28 @@ impl Reduced {
             a[c] = x;
             b[c] = y;
         }
+    }
+}
+
+impl Reduced {
+    /// `u <- L^-T (u + Y l)` for each column (the last substitution of the Schur solve).
+    #[inline(always)]
+    fn back_from_rows(
+        &self,
+        nr: usize,
+        nk: usize,
+        l: &[[f64; MAX_ROWS]],
+        u: &mut [[f64; MAX_DOF]],
+    ) {
+        for (uc, lc) in u.iter_mut().zip(l.iter()) {
+            for k in 0..nk.min(MAX_ROWS) {
+                let (yk, lv) = (&self.y[k], lc[k]);
+                for j in 0..MAX_DOF {
+                    uc[j] += yk[j] * lv;
+                }
+            }
+        }
+        backward_many(&self.l, nr, u);
     }
 }
 

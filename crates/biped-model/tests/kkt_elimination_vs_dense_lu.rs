@@ -300,3 +300,33 @@ fn dependent_rows_are_named_whichever_row_eliminates() {
         "{e:?}"
     );
 }
+
+#[test]
+fn a_set_built_for_another_walker_is_a_typed_error() {
+    let seven = Walker::new(WalkerParams::seven_link()).unwrap();
+    let compass = Walker::new(WalkerParams::compass_gait()).unwrap();
+    let mut r = rng(8);
+    let qc = random_q(&compass, &mut r);
+    let set = ConstraintSet::new(&compass, &[fixed(&compass, &qc, Ankle(One))]).unwrap();
+    let q = random_q(&seven, &mut r);
+    let qd = random_qd(&seven, &mut r);
+    let e = seven.kkt_solve_into(
+        &q,
+        &qd,
+        &JointTorques::default(),
+        &set,
+        Stabilization::default(),
+        &mut Workspace::new(),
+    );
+    assert!(
+        matches!(
+            e,
+            Err(ModelError::DimensionMismatch {
+                expected: 8,
+                got: 4,
+                ..
+            })
+        ),
+        "{e:?}"
+    );
+}
