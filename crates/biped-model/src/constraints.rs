@@ -29,7 +29,7 @@
 // Index loops mirror the matrix formulas of the doc comments (and the Cholesky recurrences).
 #![allow(clippy::needless_range_loop)]
 
-use crate::dense::{backward, chol_solve, cholesky};
+use crate::dense::{backward, backward_many, chol_solve, chol_solve_many, cholesky, forward_many};
 use crate::error::ModelError;
 use crate::reduced::{schur_rows, FactorError, Plan, Reduced};
 use crate::walker::{point_kinematics, JointTorques, Leg, Point, Pose, Walker, MAX_DOF};
@@ -757,16 +757,7 @@ impl Workspace {
         let (a, b) = (&mut a[..k], &mut b[..k]);
         let l = &self.l;
         // w = L^-1 a in place, the right-hand sides side by side (independent chains).
-        for i in 0..n {
-            let li = &l[i];
-            for ac in a.iter_mut() {
-                let mut s = ac[i];
-                for kk in 0..i {
-                    s -= li[kk] * ac[kk];
-                }
-                ac[i] = s * li[i];
-            }
-        }
+        forward_many(l, n, a);
         // S y = b - Y^T w
         for (ac, bc) in a.iter().zip(b.iter_mut()) {
             for r in 0..m {
@@ -792,52 +783,8 @@ impl Workspace {
     }
 }
 
-/// [`chol_solve`] on several right-hand sides side by side.
-#[inline(always)]
-pub(crate) fn chol_solve_many(
-    l: &[[f64; MAX_ROWS]; MAX_ROWS],
-    m: usize,
-    xs: &mut [[f64; MAX_ROWS]],
-) {
-    let m = m.min(MAX_ROWS);
-    for i in 0..m {
-        let li = &l[i];
-        for x in xs.iter_mut() {
-            let mut s = x[i];
-            for kk in 0..i {
-                s -= li[kk] * x[kk];
-            }
-            x[i] = s * li[i];
-        }
-    }
-    for i in (0..m).rev() {
-        for x in xs.iter_mut() {
-            let mut s = x[i];
-            for kk in i + 1..m {
-                s -= l[kk][i] * x[kk];
-            }
-            x[i] = s * l[i][i];
-        }
-    }
-}
-
 /// Most right-hand sides of one [`Workspace::solve_factored`].
 pub(crate) const MAX_CHUNK: usize = 8;
-
-/// [`backward`] on several right-hand sides side by side.
-#[inline(always)]
-pub(crate) fn backward_many(l: &[[f64; MAX_DOF]; MAX_DOF], n: usize, xs: &mut [[f64; MAX_DOF]]) {
-    let n = n.min(MAX_DOF);
-    for i in (0..n).rev() {
-        for x in xs.iter_mut() {
-            let mut s = x[i];
-            for kk in i + 1..n {
-                s -= l[kk][i] * x[kk];
-            }
-            x[i] = s * l[i][i];
-        }
-    }
-}
 
 /// Iterative refinement: with the constraint-row defect `d` in `ws.defect[..m]`, solve
 /// `S dl = d`, then `lambda += dl` and `out += M^-1 Phi^T dl = L^-T Y dl`.

@@ -85,3 +85,42 @@ pub(crate) fn chol_solve<const N: usize>(l: &[[f64; N]; N], n: usize, b: &mut [f
     forward(l, n, b);
     backward(l, n, b);
 }
+
+/// [`forward`] on several right-hand sides side by side (their substitutions are independent
+/// chains, interleaved).
+#[inline(always)]
+pub(crate) fn forward_many<const N: usize>(l: &[[f64; N]; N], n: usize, xs: &mut [[f64; N]]) {
+    let n = n.min(N);
+    for i in 0..n {
+        let li = &l[i];
+        for x in xs.iter_mut() {
+            let mut s = x[i];
+            for k in 0..i {
+                s -= li[k] * x[k];
+            }
+            x[i] = s * li[i];
+        }
+    }
+}
+
+/// [`backward`] on several right-hand sides side by side.
+#[inline(always)]
+pub(crate) fn backward_many<const N: usize>(l: &[[f64; N]; N], n: usize, xs: &mut [[f64; N]]) {
+    let n = n.min(N);
+    for i in (0..n).rev() {
+        for x in xs.iter_mut() {
+            let mut s = x[i];
+            for k in i + 1..n {
+                s -= l[k][i] * x[k];
+            }
+            x[i] = s * l[i][i];
+        }
+    }
+}
+
+/// [`chol_solve`] on several right-hand sides side by side.
+#[inline(always)]
+pub(crate) fn chol_solve_many<const N: usize>(l: &[[f64; N]; N], n: usize, xs: &mut [[f64; N]]) {
+    forward_many(l, n, xs);
+    backward_many(l, n, xs);
+}

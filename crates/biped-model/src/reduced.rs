@@ -24,14 +24,14 @@
 //! use `p`) are unknown, with `Phi_rp = 1`, so they come by back substitution in reverse order.
 //! This is the same linear system as the full Schur complement's, solved with fewer
 //! unknowns (phase B of the seven-link walker: 4 free coordinates and 1 kept row instead of 8
-//! and 5); `tests` below compare the two and a dense LU of the whole KKT matrix.
+//! and 5, the plan `tests` below checks); `tests/kkt_elimination_vs_dense_lu.rs` compares the
+//! solve with a dense LU of the whole KKT matrix.
 
 // Index loops mirror the matrix formulas of the doc comments.
 #![allow(clippy::needless_range_loop)]
 
-use crate::constraints::{backward_many, chol_solve_many, MAX_CHUNK};
-use crate::constraints::{Constraint, MAX_ROWS};
-use crate::dense::{cholesky, cholesky_rel};
+use crate::constraints::{Constraint, MAX_CHUNK, MAX_ROWS};
+use crate::dense::{backward_many, chol_solve_many, cholesky, cholesky_rel, forward_many};
 use crate::walker::{Coordinates, MAX_DOF};
 
 /// Which coordinate each row of a constraint set eliminates: fixed with the set. Indices as
@@ -571,22 +571,6 @@ impl Reduced {
     }
 }
 
-/// [`crate::dense::forward`] on several right-hand sides side by side.
-#[inline(always)]
-fn forward_many(l: &[[f64; MAX_DOF]; MAX_DOF], n: usize, xs: &mut [[f64; MAX_DOF]]) {
-    let n = n.min(MAX_DOF);
-    for i in 0..n {
-        let li = &l[i];
-        for x in xs.iter_mut() {
-            let mut v = x[i];
-            for k in 0..i {
-                v -= li[k] * x[k];
-            }
-            x[i] = v * li[i];
-        }
-    }
-}
-
 /// `Y = L^-1 Phi^T` (by rows of `phi`) and `S = Y^T Y`, then the Cholesky factor of `S` in
 /// place, for `n` coordinates and `m` rows. Fails with `(row, pivot)` at a dependent row.
 #[inline(always)]
@@ -637,4 +621,49 @@ pub(crate) fn schur_rows(
         smax = smax.max(s[a][a]);
     }
     cholesky_rel(s, m, 1e-13 * smax)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Leg, Point, Walker, WalkerParams};
+
+    /// The module docs' example: phase B of the seven-link walker (coupling, heel 1 fixed,
+    /// toe 1 on the ground, foot 2 locked) leaves 4 free coordinates and 1 row of its 5.
+    #[test]
+    fn phase_b_keeps_four_coordinates_and_the_toe_row() {
+        let w = Walker::new(WalkerParams::seven_link()).unwrap();
+        let c = *w.coords();
+        let items = [
+            Constraint::BodyCoupling,
+            Constraint::PointFixed {
+                point: Point::Heel(Leg::One),
+                anchor: [0.0; 2],
+            },
+            Constraint::PointHeight {
+                point: Point::Toe(Leg::One),
+                height: 0.0,
+            },
+            Constraint::FootLocked(Leg::Two),
+        ];
+        let plan = Plan::new(&c, &items);
+        assert_eq!((plan.n, plan.nr, plan.np, plan.nk), (8, 4, 4, 1));
+        let free: Vec<usize> = (0..4).map(|k| plan.keep(k)).collect();
+        assert_eq!(
+            free,
+            [c.theta1, c.theta2, c.theta2s.unwrap(), c.theta1f.unwrap()]
+        );
+        // Rows: body.coupling 0, heel1.tangential 1, heel1.normal 2, toe1.normal 3, ankle2 4.
+        assert_eq!(plan.kept(0), 3);
+        let pivots: Vec<(usize, usize)> = (0..4).map(|k| plan.piv(k)).collect();
+        assert_eq!(
+            pivots,
+            [
+                (0, c.theta3.unwrap()),
+                (4, c.theta2f.unwrap()),
+                (1, c.x_h),
+                (2, c.y_h)
+            ]
+        );
+    }
 }
