@@ -213,21 +213,22 @@ impl Reduced {
         // Constant dimensions for the compass gait's and the seven-link walker's sets: the
         // loops unroll.
         match (plan.n as usize, plan.nr as usize) {
-            (4, 1) => self.factor_with(4, 1, plan, phi),
-            (4, 2) => self.factor_with(4, 2, plan, phi),
-            (4, 3) => self.factor_with(4, 3, plan, phi),
-            (8, 2) => self.factor_with(8, 2, plan, phi),
-            (8, 3) => self.factor_with(8, 3, plan, phi),
-            (8, 4) => self.factor_with(8, 4, plan, phi),
-            (8, 5) => self.factor_with(8, 5, plan, phi),
-            (8, 6) => self.factor_with(8, 6, plan, phi),
-            (n, nr) => self.factor_with(n, nr, plan, phi),
+            (4, 1) => self.factor_with::<2>(4, 1, plan, phi),
+            (4, 2) => self.factor_with::<2>(4, 2, plan, phi),
+            (4, 3) => self.factor_with::<4>(4, 3, plan, phi),
+            (8, 2) => self.factor_with::<2>(8, 2, plan, phi),
+            (8, 3) => self.factor_with::<4>(8, 3, plan, phi),
+            (8, 4) => self.factor_with::<4>(8, 4, plan, phi),
+            (8, 5) => self.factor_with::<MAX_DOF>(8, 5, plan, phi),
+            (8, 6) => self.factor_with::<MAX_DOF>(8, 6, plan, phi),
+            (n, nr) => self.factor_with::<MAX_DOF>(n, nr, plan, phi),
         }
     }
 
-    /// [`Reduced::factor`] for `n` coordinates, `nr` of them free.
+    /// [`Reduced::factor`] for `n` coordinates, `nr <= W` of them free: the loops over free
+    /// coordinates run over `W` entries (a power of two, so they vectorize whole).
     #[inline(always)]
-    fn factor_with(
+    fn factor_with<const W: usize>(
         &mut self,
         n: usize,
         nr: usize,
@@ -238,7 +239,7 @@ impl Reduced {
         self.plan = *plan;
         let (n, nr, np, nk) = (
             n.min(MAX_DOF),
-            nr.min(MAX_DOF),
+            nr.min(W),
             (plan.np as usize).min(MAX_DOF),
             (plan.nk as usize).min(MAX_ROWS),
         );
@@ -252,8 +253,9 @@ impl Reduced {
         for a in 0..np {
             pc[a] = plan.piv(a).1;
         }
-        // The loops over free coordinates run over all MAX_DOF entries: the rows of T, M T
-        // and T^T M T are zero past nr, and fixed-length loops vectorize.
+        // The loops over free coordinates run over W entries: the rows of T, M T and T^T M T
+        // are zero past nr, and fixed-length loops vectorize.
+        const { assert!(W <= MAX_DOF) };
         // T at the pivots, in substitution order: T_p = -sum_{j != p} Phi_rj T_j, the free
         // coordinates' T_j unit rows and the pivots' earlier rows (a row has no entry on a
         // later pivot: the order of [`Plan::new`]).
@@ -266,7 +268,7 @@ impl Reduced {
             }
             for &pe in &pc[..c] {
                 let (v, te) = (phr[pe], &self.t[pe]);
-                for b in 0..MAX_DOF {
+                for b in 0..W {
                     tp[b] -= v * te[b];
                 }
             }
@@ -284,7 +286,7 @@ impl Reduced {
                 // M is sparse (the legs' angles do not couple): skip its zeros.
                 let (mip, tp) = (mi[p], &self.t[p]);
                 if mip != 0.0 {
-                    for b in 0..MAX_DOF {
+                    for b in 0..W {
                         row[b] += mip * tp[b];
                     }
                 }
@@ -295,7 +297,7 @@ impl Reduced {
             let mut row = mt[plan.keep(a)];
             for &p in &pc[..np] {
                 let (tpa, mtp) = (self.t[p][a], &mt[p]);
-                for b in 0..MAX_DOF {
+                for b in 0..W {
                     row[b] += tpa * mtp[b];
                 }
             }
@@ -316,7 +318,7 @@ impl Reduced {
                 let v = phi[r][p];
                 if v != 0.0 {
                     let tp = &self.t[p];
-                    for b in 0..MAX_DOF {
+                    for b in 0..W {
                         row[b] += v * tp[b];
                     }
                 }
@@ -367,22 +369,23 @@ impl Reduced {
         multipliers: bool,
     ) {
         match (self.plan.n as usize, self.plan.nr as usize) {
-            (4, 1) => self.solve_with::<K>(4, 1, phi, a, b, refine, multipliers),
-            (4, 2) => self.solve_with::<K>(4, 2, phi, a, b, refine, multipliers),
-            (4, 3) => self.solve_with::<K>(4, 3, phi, a, b, refine, multipliers),
-            (8, 2) => self.solve_with::<K>(8, 2, phi, a, b, refine, multipliers),
-            (8, 3) => self.solve_with::<K>(8, 3, phi, a, b, refine, multipliers),
-            (8, 4) => self.solve_with::<K>(8, 4, phi, a, b, refine, multipliers),
-            (8, 5) => self.solve_with::<K>(8, 5, phi, a, b, refine, multipliers),
-            (8, 6) => self.solve_with::<K>(8, 6, phi, a, b, refine, multipliers),
-            (n, nr) => self.solve_with::<K>(n, nr, phi, a, b, refine, multipliers),
+            (4, 1) => self.solve_with::<K, 2>(4, 1, phi, a, b, refine, multipliers),
+            (4, 2) => self.solve_with::<K, 2>(4, 2, phi, a, b, refine, multipliers),
+            (4, 3) => self.solve_with::<K, 4>(4, 3, phi, a, b, refine, multipliers),
+            (8, 2) => self.solve_with::<K, 2>(8, 2, phi, a, b, refine, multipliers),
+            (8, 3) => self.solve_with::<K, 4>(8, 3, phi, a, b, refine, multipliers),
+            (8, 4) => self.solve_with::<K, 4>(8, 4, phi, a, b, refine, multipliers),
+            (8, 5) => self.solve_with::<K, MAX_DOF>(8, 5, phi, a, b, refine, multipliers),
+            (8, 6) => self.solve_with::<K, MAX_DOF>(8, 6, phi, a, b, refine, multipliers),
+            (n, nr) => self.solve_with::<K, MAX_DOF>(n, nr, phi, a, b, refine, multipliers),
         }
     }
 
-    /// [`Reduced::solve`] for `n` coordinates, `nr` of them free, at most `K` columns.
+    /// [`Reduced::solve`] for `n` coordinates, `nr <= W` of them free (as for
+    /// [`Reduced::factor`]), at most `K` columns.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    fn solve_with<const K: usize>(
+    fn solve_with<const K: usize, const W: usize>(
         &self,
         n: usize,
         nr: usize,
@@ -395,10 +398,11 @@ impl Reduced {
         let plan = &self.plan;
         let (n, nr, np, nk) = (
             n.min(MAX_DOF),
-            nr.min(MAX_DOF),
+            nr.min(W),
             (plan.np as usize).min(MAX_DOF),
             (plan.nk as usize).min(MAX_ROWS),
         );
+        const { assert!(W <= MAX_DOF) };
         let kc = a.len().min(b.len()).min(K);
         let (a, b) = (&mut a[..kc], &mut b[..kc]);
         let pv = |c: usize| plan.piv(c);
@@ -425,7 +429,7 @@ impl Reduced {
                 // terms, and so its tangents').
                 let (dp, mp) = (dc[p], &self.mass[p]);
                 if dp != 0.0 {
-                    for i in 0..MAX_DOF {
+                    for i in 0..n {
                         g[i] -= mp[i] * dp;
                     }
                 }
@@ -436,7 +440,7 @@ impl Reduced {
             for c in 0..np {
                 let (_, p) = pv(c);
                 let (gp, tp) = (g[p], &self.t[p]);
-                for k in 0..MAX_DOF {
+                for k in 0..W {
                     wc[k] += tp[k] * gp;
                 }
             }
@@ -469,7 +473,7 @@ impl Reduced {
         }
         chol_solve_many(&self.s, nk, &mut lk[..kc]);
         let mut u = w;
-        self.back_from_rows(nr, nk, &lk[..kc], &mut u[..kc]);
+        self.back_from_rows::<W>(nr, nk, &lk[..kc], &mut u[..kc]);
         if refine && nk > 0 {
             let mut dl = [[0.0; MAX_ROWS]; K];
             for ((dlc, bc), uc) in dl.iter_mut().zip(bk.iter()).zip(u.iter()).take(kc) {
@@ -484,9 +488,9 @@ impl Reduced {
             }
             chol_solve_many(&self.s, nk, &mut dl[..kc]);
             let mut du = [[0.0; MAX_DOF]; K];
-            self.back_from_rows(nr, nk, &dl[..kc], &mut du[..kc]);
+            self.back_from_rows::<W>(nr, nk, &dl[..kc], &mut du[..kc]);
             for c in 0..kc {
-                for j in 0..MAX_DOF {
+                for j in 0..W {
                     u[c][j] += du[c][j];
                 }
                 for k in 0..nk {
@@ -525,7 +529,7 @@ impl Reduced {
             let mut mx = [0.0; MAX_DOF];
             for j in 0..n {
                 let (mj, xj) = (&self.mass[j], x[j]);
-                for i in 0..MAX_DOF {
+                for i in 0..n {
                     mx[i] += mj[i] * xj;
                 }
             }
@@ -552,7 +556,7 @@ impl Reduced {
 impl Reduced {
     /// `u <- L^-T (u + Y l)` for each column (the last substitution of the Schur solve).
     #[inline(always)]
-    fn back_from_rows(
+    fn back_from_rows<const W: usize>(
         &self,
         nr: usize,
         nk: usize,
@@ -562,7 +566,7 @@ impl Reduced {
         for (uc, lc) in u.iter_mut().zip(l.iter()) {
             for k in 0..nk.min(MAX_ROWS) {
                 let (yk, lv) = (&self.y[k], lc[k]);
-                for j in 0..MAX_DOF {
+                for j in 0..W {
                     uc[j] += yk[j] * lv;
                 }
             }
