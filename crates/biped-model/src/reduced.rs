@@ -34,6 +34,10 @@ use crate::constraints::{Constraint, MAX_CHUNK, MAX_ROWS};
 use crate::dense::{backward_many, chol_solve_many, cholesky, cholesky_rel, forward_many};
 use crate::walker::{Coordinates, MAX_DOF};
 
+/// `i & DOF_MASK < MAX_DOF` for every `i`.
+const DOF_MASK: usize = MAX_DOF - 1;
+const _: () = assert!(MAX_DOF.is_power_of_two());
+
 /// Which coordinate each row of a constraint set eliminates: fixed with the set. Indices as
 /// bytes (a set has at most [`MAX_ROWS`] rows and [`MAX_DOF`] coordinates): the plan is
 /// copied into the workspace by every KKT solve.
@@ -59,16 +63,15 @@ impl Plan {
     /// Free coordinate `k`.
     #[inline(always)]
     fn keep(&self, k: usize) -> usize {
-        (self.keep[k.min(MAX_DOF - 1)] as usize).min(MAX_DOF - 1)
+        // Masks, not clamps, keep the indices in range: one instruction each on the hot path
+        // (`MAX_DOF` is a power of two; entries past `nr` are never used).
+        self.keep[k & DOF_MASK] as usize & DOF_MASK
     }
     /// Pivot `c`: `(row, coordinate)`.
     #[inline(always)]
     fn piv(&self, c: usize) -> (usize, usize) {
-        let (r, p) = self.piv[c.min(MAX_DOF - 1)];
-        (
-            (r as usize).min(MAX_ROWS - 1),
-            (p as usize).min(MAX_DOF - 1),
-        )
+        let (r, p) = self.piv[c & DOF_MASK];
+        ((r as usize).min(MAX_ROWS - 1), p as usize & DOF_MASK)
     }
     /// Kept row `k`.
     #[inline(always)]
