@@ -308,6 +308,13 @@ impl Workspace {
     pub fn new() -> Self {
         Self::default()
     }
+    /// The sines and cosines of the last [`Walker::kkt_solve_into`]'s configuration, if that
+    /// was `q` (compared entry by entry): the points of the same configuration can reuse
+    /// them ([`Walker::position_at`]). `None` for any other `q`, or before the first solve.
+    pub fn pose_at(&self, q: &[f64]) -> Option<&Pose> {
+        (self.n > 0 && q.len() == self.n && self.pose.q[..self.n] == *q).then_some(&self.pose)
+    }
+
     /// The accelerations (KKT solve) or post-impact velocities (impact solve) of the last solve.
     pub fn solution(&self) -> &[f64] {
         &self.out[..self.n]

@@ -501,8 +501,10 @@ impl<'a> PhaseSystem<'a> {
         let (q, rest) = y.split_at(n);
         let qd = &rest[..n];
         let c = *self.walker.coords();
-        // The sines and cosines of `q`, once for every point guard (built on first use).
-        let mut pose: Option<Pose> = None;
+        // The sines and cosines of `q`, once for every point guard: those of the last KKT
+        // solve when it was at this `q` (at a step's end and in the event location, where the
+        // force guards have just solved there), else built on first use.
+        let mut pose: Option<Pose> = self.ws.pose_at(q).copied();
         for ((gi, kind), spec) in g.iter_mut().zip(&self.kinds).zip(&self.guards) {
             if !(all || spec.sampled) {
                 continue;
