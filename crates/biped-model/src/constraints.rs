@@ -380,6 +380,7 @@ impl Walker {
         self.constraints_pose(set, &Pose::new(q), qd, ws)
     }
 
+    #[inline(always)]
     fn constraints_pose(
         &self,
         set: &ConstraintSet,
@@ -496,6 +497,41 @@ impl Walker {
                 got: set.plan.n as usize,
             });
         }
+        #[cfg(target_arch = "x86_64")]
+        if crate::simd::avx2() {
+            // SAFETY: the CPU has AVX2, the only feature `kkt_body_avx2` enables.
+            return unsafe { self.kkt_body_avx2(q, qd, torques, set, stab, ws) };
+        }
+        self.kkt_body(q, qd, torques, set, stab, ws)
+    }
+
+    /// [`Walker::kkt_body`] compiled with AVX2 ([`crate::simd`]: the same bits).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    pub(crate) fn kkt_body_avx2(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        torques: &JointTorques,
+        set: &ConstraintSet,
+        stab: Stabilization,
+        ws: &mut Workspace,
+    ) -> Result<(), ModelError> {
+        self.kkt_body(q, qd, torques, set, stab, ws)
+    }
+
+    /// The body of [`Walker::kkt_solve_into`] once its arguments are checked, inlined into
+    /// both copies of [`crate::simd`].
+    #[inline(always)]
+    pub(crate) fn kkt_body(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        torques: &JointTorques,
+        set: &ConstraintSet,
+        stab: Stabilization,
+        ws: &mut Workspace,
+    ) -> Result<(), ModelError> {
         let pose = Pose::new(q);
         ws.pose = pose;
         self.constraints_pose(set, &pose, qd, ws)?;
@@ -504,6 +540,7 @@ impl Walker {
 
     /// The body of [`Walker::kkt_solve_into`] in the coordinates the constraints leave free
     /// ([`crate::reduced`]), after the constraint rows are in `ws`.
+    #[inline(always)]
     fn kkt_reduced(
         &self,
         pose: &Pose,
@@ -731,6 +768,7 @@ impl Workspace {
     ///
     /// With `multipliers` false, `y` may be left incomplete (the elimination skips the
     /// recovery of its eliminated rows); `x` is the same.
+    #[inline(always)]
     pub(crate) fn solve_factored(
         &self,
         a: &mut [[f64; MAX_DOF]],

@@ -693,6 +693,7 @@ impl Walker {
     /// torques)`, the rows of `Phi` read from `ws`. The partials of the module docs contracted
     /// with the direction: per mass or point, `O(n)` per tangent.
     #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
     fn tangent_rhs(
         &self,
         q: &[f64],
@@ -886,8 +887,8 @@ impl Walker {
     }
 
     /// [`Walker::kkt_tangents_into`] without the multipliers' tangents: `dq''` only (the
-    /// variational equations' use). The same `dq''`, bit for bit; the elimination's
-    /// X
+    /// variational equations' use). The same `dq''`, bit for bit; the recovery of the
+    /// eliminated rows' multipliers is skipped.
     #[allow(clippy::too_many_arguments)]
     pub fn kkt_tangent_accelerations_into(
         &self,
@@ -915,7 +916,7 @@ impl Walker {
         ws: &Workspace,
         tangents: &[KktTangent<'_>],
         dqdd: &mut [f64],
-        mut dlambda: Option<&mut [f64]>,
+        dlambda: Option<&mut [f64]>,
     ) -> Result<(), ModelError> {
         self.check_len("q", q)?;
         self.check_len("qdot", qd)?;
@@ -945,6 +946,53 @@ impl Walker {
                 });
             }
         }
+        #[cfg(target_arch = "x86_64")]
+        if crate::simd::avx2() {
+            // SAFETY: the CPU has AVX2, the only feature `tangents_body_avx2` enables.
+            return unsafe {
+                self.tangents_body_avx2(q, qd, torques, set, stab, ws, tangents, dqdd, dlambda)
+            };
+        }
+        self.tangents_body(q, qd, torques, set, stab, ws, tangents, dqdd, dlambda)
+    }
+
+    /// [`Walker::tangents_body`] compiled with AVX2 ([`crate::simd`]: the same bits).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn tangents_body_avx2(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        torques: &JointTorques,
+        set: &ConstraintSet,
+        stab: Stabilization,
+        ws: &Workspace,
+        tangents: &[KktTangent<'_>],
+        dqdd: &mut [f64],
+        dlambda: Option<&mut [f64]>,
+    ) -> Result<(), ModelError> {
+        self.tangents_body(q, qd, torques, set, stab, ws, tangents, dqdd, dlambda)
+    }
+
+    /// The body of [`Walker::tangents_impl`] once its arguments are checked (`n`, `m` and the
+    /// output lengths), inlined into both copies of [`crate::simd`].
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn tangents_body(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        torques: &JointTorques,
+        set: &ConstraintSet,
+        stab: Stabilization,
+        ws: &Workspace,
+        tangents: &[KktTangent<'_>],
+        dqdd: &mut [f64],
+        mut dlambda: Option<&mut [f64]>,
+    ) -> Result<(), ModelError> {
+        let n = self.dof().min(MAX_DOF);
+        let m = set.rows().min(MAX_ROWS);
         let mut qdd = [0.0; MAX_DOF];
         qdd[..n].copy_from_slice(ws.solution());
         let mut lambda = [0.0; MAX_ROWS];

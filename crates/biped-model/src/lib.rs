@@ -61,6 +61,7 @@ pub mod derivatives;
 pub mod error;
 pub mod params;
 mod reduced;
+mod simd;
 pub mod walker;
 
 pub use constraints::{

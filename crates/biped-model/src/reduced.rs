@@ -208,6 +208,7 @@ pub(crate) enum FactorError {
 impl Reduced {
     /// Factor the system of `phi` (the full rows) with `self.mass` holding `M_q`'s lower
     /// triangle (the upper is filled here): `T`, `T^T M T = L L^T`, `Phi_K T`, `Y`, `S`.
+    #[inline(always)]
     pub(crate) fn factor(
         &mut self,
         plan: &Plan,
@@ -343,6 +344,7 @@ impl Reduced {
     /// were made from), with one step of refinement on the kept rows when `refine`. The
     /// columns' substitutions are independent chains, interleaved. Without `multipliers`,
     /// `b` gets the kept rows' multipliers only (the eliminated rows' recovery is skipped).
+    #[inline(always)]
     pub(crate) fn solve(
         &self,
         phi: &[[f64; MAX_DOF]; MAX_ROWS],
