@@ -287,12 +287,11 @@ impl Reduced {
                 row[b] = mi[plan.keep(b)];
             }
             for &p in &pc[..np] {
-                // M is sparse (the legs' angles do not couple): skip its zeros.
+                // No test for M's zeros (the legs' angles do not couple): a branch whose
+                // pattern changes with the set mispredicts more than the product costs.
                 let (mip, tp) = (mi[p], &self.t[p]);
-                if mip != 0.0 {
-                    for b in 0..W {
-                        row[b] += mip * tp[b];
-                    }
+                for b in 0..W {
+                    row[b] += mip * tp[b];
                 }
             }
             mt[i] = row;
