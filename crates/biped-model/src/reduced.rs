@@ -279,32 +279,37 @@ impl Reduced {
             self.t[p] = tp;
         }
         // M T (every row), then T^T M T (whole rows; the Cholesky reads the lower triangle).
+        // Pivot by pivot, every row at once: the rows' sums are independent chains side by
+        // side (each row's terms are still added in the pivots' order). No test for M's zeros
+        // (the legs' angles do not couple): a branch whose pattern changes with the set
+        // mispredicts more than the product costs. `M_ip = M_pi`: row p is read.
         let mut mt = [[0.0; MAX_DOF]; MAX_DOF];
         for i in 0..n {
             let mi = &self.mass[i];
-            let mut row = [0.0; MAX_DOF];
             for b in 0..nr {
-                row[b] = mi[plan.keep(b)];
+                mt[i][b] = mi[plan.keep(b)];
             }
-            for &p in &pc[..np] {
-                // No test for M's zeros (the legs' angles do not couple): a branch whose
-                // pattern changes with the set mispredicts more than the product costs.
-                let (mip, tp) = (mi[p], &self.t[p]);
+        }
+        for &p in &pc[..np] {
+            let (mp, tp) = (&self.mass[p], &self.t[p]);
+            for i in 0..n {
+                let mip = mp[i];
                 for b in 0..W {
-                    row[b] += mip * tp[b];
+                    mt[i][b] += mip * tp[b];
                 }
             }
-            mt[i] = row;
         }
         for a in 0..nr {
-            let mut row = mt[plan.keep(a)];
-            for &p in &pc[..np] {
-                let (tpa, mtp) = (self.t[p][a], &mt[p]);
+            self.l[a] = mt[plan.keep(a)];
+        }
+        for &p in &pc[..np] {
+            let (tp, mtp) = (&self.t[p], &mt[p]);
+            for a in 0..nr {
+                let tpa = tp[a];
                 for b in 0..W {
-                    row[b] += tpa * mtp[b];
+                    self.l[a][b] += tpa * mtp[b];
                 }
             }
-            self.l[a] = row;
         }
         cholesky(&mut self.l, nr).map_err(|(k, value)| FactorError::Mass {
             coord: plan.keep(k),
