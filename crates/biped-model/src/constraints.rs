@@ -768,7 +768,8 @@ impl Workspace {
     ///
     /// With `multipliers` false, `y` may be left incomplete (the elimination skips the
     /// recovery of its eliminated rows); `x` is the same.
-    #[inline(always)]
+    // Not inlined into the tangents' AVX2 copy: with the reduced solve's variants for 1, 4
+    // and 8 columns inside it, that copy ran the variational step 10% slower.
     pub(crate) fn solve_factored(
         &self,
         a: &mut [[f64; MAX_DOF]],
