@@ -768,9 +768,39 @@ impl Workspace {
     ///
     /// With `multipliers` false, `y` may be left incomplete (the elimination skips the
     /// recovery of its eliminated rows); `x` is the same.
-    // Not inlined into the tangents' AVX2 copy: with the reduced solve's variants for 1, 4
-    // and 8 columns inside it, that copy ran the variational step 10% slower.
+    ///
+    /// Two copies, as the KKT solve ([`crate::simd`]), but not inlined into the tangents'
+    /// copy: with the reduced solve's variants for 1, 4 and 8 columns inside it, that copy
+    /// ran the variational step 10% slower.
     pub(crate) fn solve_factored(
+        &self,
+        a: &mut [[f64; MAX_DOF]],
+        b: &mut [[f64; MAX_ROWS]],
+        multipliers: bool,
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        if crate::simd::avx2() {
+            // SAFETY: the CPU has AVX2, the only feature `solve_factored_avx2` enables.
+            return unsafe { self.solve_factored_avx2(a, b, multipliers) };
+        }
+        self.solve_factored_body(a, b, multipliers)
+    }
+
+    /// [`Workspace::solve_factored_body`] compiled with AVX2 ([`crate::simd`]: the same bits).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    pub(crate) fn solve_factored_avx2(
+        &self,
+        a: &mut [[f64; MAX_DOF]],
+        b: &mut [[f64; MAX_ROWS]],
+        multipliers: bool,
+    ) {
+        self.solve_factored_body(a, b, multipliers)
+    }
+
+    /// The body of [`Workspace::solve_factored`].
+    #[inline(always)]
+    pub(crate) fn solve_factored_body(
         &self,
         a: &mut [[f64; MAX_DOF]],
         b: &mut [[f64; MAX_ROWS]],
