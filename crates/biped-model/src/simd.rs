@@ -85,8 +85,9 @@ mod tests {
         ]
     }
 
-    /// Both copies of the KKT solve and of its tangents, on 50 random states per set: the
-    /// same bits (accelerations, multipliers, tangent accelerations and multipliers).
+    /// Both copies of the KKT solve, of its tangents and of the factored solve, on 50 random
+    /// states per set: the same bits (accelerations, multipliers, tangent accelerations and
+    /// multipliers, solutions).
     #[test]
     fn the_avx2_copies_give_the_baseline_bits() {
         if !super::avx2() {
@@ -161,6 +162,24 @@ mod tests {
                 .unwrap();
                 assert_eq!(bits(&a0), bits(&a1));
                 assert_eq!(bits(&l0), bits(&l1));
+                // The factored solve on its own (both tangent copies above call the dispatched
+                // one): 8 random right-hand sides, with and without the multipliers.
+                for multipliers in [false, true] {
+                    let mut a = [[0.0; crate::walker::MAX_DOF]; 8];
+                    let mut b = [[0.0; crate::constraints::MAX_ROWS]; 8];
+                    for (ac, bc) in a.iter_mut().zip(b.iter_mut()) {
+                        ac[..n].iter_mut().for_each(|v| *v = r.random_range(-1.0..1.0));
+                        bc[..m].iter_mut().for_each(|v| *v = r.random_range(-1.0..1.0));
+                    }
+                    let (mut a2, mut b2) = (a, b);
+                    base.solve_factored_body(&mut a, &mut b, multipliers);
+                    // SAFETY: as above.
+                    unsafe { base.solve_factored_avx2(&mut a2, &mut b2, multipliers) };
+                    for c in 0..8 {
+                        assert_eq!(bits(&a[c][..n]), bits(&a2[c][..n]));
+                        assert_eq!(bits(&b[c][..m]), bits(&b2[c][..m]));
+                    }
+                }
                 compared += 1;
             }
         }
