@@ -780,14 +780,23 @@ impl Walker {
                             cqd[comp][j] = -2.0 * kin.rho[j][comp] * qd[j] + a2 * kin.t[j][comp];
                         }
                     }
+                    // Dense rows of MAX_DOF (zero off the point's columns), 4 lanes at a time
+                    // as `G` below: fixed-length products instead of a gather per column.
+                    const _: () = assert!(MAX_DOF % 4 == 0, "rows are taken 4 at a time");
                     for (i, t) in tangents.iter().enumerate().take(k) {
+                        let (mut x, mut xd) = ([0.0; MAX_DOF], [0.0; MAX_DOF]);
+                        x[..n].copy_from_slice(&t.dq[..n]);
+                        xd[..n].copy_from_slice(&t.dqd[..n]);
                         for (comp, row) in rows.iter().enumerate() {
                             let Some(row) = *row else { continue };
-                            let mut v = 0.0;
-                            for &j in kin.cols() {
-                                v += cq[comp][j] * t.dq[j] + cqd[comp][j] * t.dqd[j];
+                            let mut acc = [0.0; 4];
+                            for c in (0..MAX_DOF).step_by(4) {
+                                for l in 0..4 {
+                                    acc[l] +=
+                                        cq[comp][c + l] * x[c + l] + cqd[comp][c + l] * xd[c + l];
+                                }
                             }
-                            rb[i][row.min(MAX_ROWS - 1)] += v;
+                            rb[i][row.min(MAX_ROWS - 1)] += (acc[0] + acc[1]) + (acc[2] + acc[3]);
                         }
                     }
                 }

@@ -168,8 +168,12 @@ mod tests {
                     let mut a = [[0.0; crate::walker::MAX_DOF]; 8];
                     let mut b = [[0.0; crate::constraints::MAX_ROWS]; 8];
                     for (ac, bc) in a.iter_mut().zip(b.iter_mut()) {
-                        ac[..n].iter_mut().for_each(|v| *v = r.random_range(-1.0..1.0));
-                        bc[..m].iter_mut().for_each(|v| *v = r.random_range(-1.0..1.0));
+                        ac[..n]
+                            .iter_mut()
+                            .for_each(|v| *v = r.random_range(-1.0..1.0));
+                        bc[..m]
+                            .iter_mut()
+                            .for_each(|v| *v = r.random_range(-1.0..1.0));
                     }
                     let (mut a2, mut b2) = (a, b);
                     base.solve_factored_body(&mut a, &mut b, multipliers);
