@@ -21,6 +21,7 @@
 
 /// Whether this CPU runs the AVX2 copies.
 #[inline(always)]
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 pub(crate) fn avx2() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
