@@ -505,21 +505,6 @@ impl Walker {
         self.kkt_body(q, qd, torques, set, stab, ws)
     }
 
-    /// [`Walker::kkt_body`] compiled with AVX2 ([`crate::simd`]: the same bits).
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    pub(crate) fn kkt_body_avx2(
-        &self,
-        q: &[f64],
-        qd: &[f64],
-        torques: &JointTorques,
-        set: &ConstraintSet,
-        stab: Stabilization,
-        ws: &mut Workspace,
-    ) -> Result<(), ModelError> {
-        self.kkt_body(q, qd, torques, set, stab, ws)
-    }
-
     /// The body of [`Walker::kkt_solve_into`] once its arguments are checked, inlined into
     /// both copies of [`crate::simd`].
     #[inline(always)]
@@ -783,18 +768,6 @@ impl Workspace {
             // SAFETY: the CPU has AVX2, the only feature `solve_factored_avx2` enables.
             return unsafe { self.solve_factored_avx2(a, b, multipliers) };
         }
-        self.solve_factored_body(a, b, multipliers)
-    }
-
-    /// [`Workspace::solve_factored_body`] compiled with AVX2 ([`crate::simd`]: the same bits).
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    pub(crate) fn solve_factored_avx2(
-        &self,
-        a: &mut [[f64; MAX_DOF]],
-        b: &mut [[f64; MAX_ROWS]],
-        multipliers: bool,
-    ) {
         self.solve_factored_body(a, b, multipliers)
     }
 

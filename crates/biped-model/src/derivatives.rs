@@ -965,25 +965,6 @@ impl Walker {
         self.tangents_body(q, qd, torques, set, stab, ws, tangents, dqdd, dlambda)
     }
 
-    /// [`Walker::tangents_body`] compiled with AVX2 ([`crate::simd`]: the same bits).
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    #[allow(clippy::too_many_arguments)]
-    pub(crate) fn tangents_body_avx2(
-        &self,
-        q: &[f64],
-        qd: &[f64],
-        torques: &JointTorques,
-        set: &ConstraintSet,
-        stab: Stabilization,
-        ws: &Workspace,
-        tangents: &[KktTangent<'_>],
-        dqdd: &mut [f64],
-        dlambda: Option<&mut [f64]>,
-    ) -> Result<(), ModelError> {
-        self.tangents_body(q, qd, torques, set, stab, ws, tangents, dqdd, dlambda)
-    }
-
     /// The body of [`Walker::tangents_impl`] once its arguments are checked (`n`, `m` and the
     /// output lengths), inlined into both copies of [`crate::simd`].
     #[inline(always)]

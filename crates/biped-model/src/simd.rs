@@ -19,6 +19,49 @@
 //! The check itself (`is_x86_feature_detected!`) is an atomic load once the standard
 //! library has probed the CPU on first use.
 
+/// The AVX2 copy `avx` of each method `body` (`&self`, the same arguments): `body` is
+/// `#[inline(always)]`, so it is compiled again here with the feature on. Calling a copy is
+/// `unsafe`: only where [`avx2`] is true.
+macro_rules! avx2_copies {
+    ($(impl $ty:ident { $(fn $avx:ident => $body:ident($($arg:ident: $aty:ty),*) -> $ret:ty;)* })*) => {
+        $(impl crate::$ty { $(
+            #[doc = concat!("[`", stringify!($ty), "::", stringify!($body),
+                "`] compiled with AVX2 ([`crate::simd`]: the same bits).")]
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx2")]
+            #[allow(clippy::too_many_arguments)]
+            pub(crate) fn $avx(&self, $($arg: $aty),*) -> $ret {
+                self.$body($($arg),*)
+            }
+        )* })*
+    };
+}
+
+#[cfg(target_arch = "x86_64")]
+use crate::{
+    constraints::MAX_ROWS, walker::MAX_DOF, ConstraintSet, JointTorques, KktTangent, ModelError,
+    Stabilization, Workspace,
+};
+
+avx2_copies! {
+    impl Walker {
+        fn kkt_body_avx2 => kkt_body(
+            q: &[f64], qd: &[f64], torques: &JointTorques, set: &ConstraintSet,
+            stab: Stabilization, ws: &mut Workspace
+        ) -> Result<(), ModelError>;
+        fn tangents_body_avx2 => tangents_body(
+            q: &[f64], qd: &[f64], torques: &JointTorques, set: &ConstraintSet,
+            stab: Stabilization, ws: &Workspace, tangents: &[KktTangent<'_>],
+            dqdd: &mut [f64], dlambda: Option<&mut [f64]>
+        ) -> Result<(), ModelError>;
+    }
+    impl Workspace {
+        fn solve_factored_avx2 => solve_factored_body(
+            a: &mut [[f64; MAX_DOF]], b: &mut [[f64; MAX_ROWS]], multipliers: bool
+        ) -> ();
+    }
+}
+
 /// Whether this CPU runs the AVX2 copies.
 #[inline(always)]
 #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
