@@ -5,9 +5,9 @@
 //! Only `avx2` is enabled, not `fma`, and Rust never contracts `a * b + c` into a fused
 //! multiply-add or reorders a floating-point sum: each operation is the same IEEE operation
 //! in both copies, on the same operands in the same order; only how many run side by side
-//! changes. So the results are bit for bit those of the baseline build whatever the CPU
-//! (the unit tests of [`crate::constraints`] and [`crate::derivatives`] compare both copies
-//! on random states where the CPU has AVX2).
+//! changes. So, by this argument, the results are bit for bit those of the baseline build on
+//! any CPU. The test below checks it where the CPU has AVX2: both copies of each function on
+//! 50 random states of each of 5 constraint sets.
 //!
 //! # What is dispatched
 //! The KKT solve of eq. (11) ([`crate::Walker::kkt_solve_into`]: the pose, the constraint
